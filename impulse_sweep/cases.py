@@ -1,0 +1,325 @@
+"""Sweep expansion: a validated config becomes numbered cases and the kernels' parameter rows.
+
+Each case is a row of *flat* fields (one column per scalar of the schema: ``length1``,
+``sampling_time``, ``K3``, ...). The grid is the cartesian product of its axes in the order
+written, the last varying fastest; the zip axes vary together as one more, innermost, axis.
+Cases are produced block by block from their index, so a sweep of 10^7 cases is never held
+in memory at once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import config as cfg
+from .config import Config, ConfigError
+from .core import layout
+from .core.engine import path_failure
+
+MAX_CASES = 10_000_000  # larger sweeps need an explicit --max-cases
+
+_VECTOR_COLUMNS = {
+    "arm.length": ("length1", "length2", "length3"),
+    "arm.centroid": ("centroid1", "centroid2", "centroid3"),
+    "arm.mass": ("mass1", "mass2", "mass3"),
+    "arm.inertia": ("inertia1", "inertia2", "inertia3"),
+    "trajectory.start": ("start_x", "start_y", "start_phi"),
+    "trajectory.end": ("end_x", "end_y", "end_phi"),
+    "controller.rotor_inertia": ("rotor_inertia1", "rotor_inertia2", "rotor_inertia3"),
+    "damping.K": ("K1", "K2", "K3"),
+    "damping.C": ("C1", "C2", "C3"),
+    "disturbance.torque": ("disturbance_torque1", "disturbance_torque2", "disturbance_torque3"),
+    "disturbance.force": ("disturbance_force1", "disturbance_force2"),
+}
+_SCALAR_COLUMNS = {
+    "arm.gravity": "gravity",
+    "trajectory.duration": "duration",
+    "trajectory.profile": "profile",
+    "trajectory.elbow": "elbow",
+    "simulation.sampling_time": "sampling_time",
+    "simulation.t_end": "t_end",
+    "simulation.max_step": "max_step",
+    "controller.position_gain": "position_gain",
+    "controller.impulse_mode": "impulse_mode",
+    "payload.force": "payload_force",
+    "payload.known": "payload_known",
+    "disturbance.time": "disturbance_time",
+}
+def columns_of(path: str) -> tuple[str, ...]:
+    """The flat columns a schema path sets: 'damping.K' -> K1..K3, 'damping.K3' -> K3."""
+    base, component = cfg.split_path(path)
+    columns = _VECTOR_COLUMNS.get(base) or (_SCALAR_COLUMNS[base],)
+    return columns if component is None else (columns[component],)
+
+
+FLAT_COLUMNS = tuple(col for path in cfg.VECTOR_SIZES for col in columns_of(path))
+
+
+def flatten(config: Config) -> dict[str, Any]:
+    """The config's base case as flat fields; unset defaults (t_end, rotor inertia, K/C) NaN."""
+    arm = config.arm_spec()
+    values = {
+        "arm.length": arm.length,
+        "arm.centroid": arm.centroid,
+        "arm.mass": arm.mass,
+        "arm.inertia": arm.inertia,
+        "arm.gravity": arm.gravity,
+        "trajectory.start": config.trajectory.start,
+        "trajectory.end": config.trajectory.end,
+        "trajectory.duration": config.trajectory.duration,
+        "trajectory.profile": config.trajectory.profile,
+        "trajectory.elbow": config.trajectory.elbow,
+        "simulation.sampling_time": config.simulation.sampling_time,
+        "simulation.t_end": config.simulation.t_end,
+        "simulation.max_step": config.simulation.max_step,
+        "controller.rotor_inertia": config.controller.rotor_inertia,
+        "controller.position_gain": config.controller.position_gain,
+        "controller.impulse_mode": config.controller.impulse_mode,
+        "damping.K": config.damping.K,
+        "damping.C": config.damping.C,
+        "payload.force": config.payload.force,
+        "payload.known": config.payload.known,
+        "disturbance.time": config.disturbance.time,
+        "disturbance.torque": config.disturbance.torque,
+        "disturbance.force": config.disturbance.force,
+    }
+    flat: dict[str, Any] = {}
+    for path, value in values.items():
+        columns = columns_of(path)
+        if len(columns) == 1:
+            flat[columns[0]] = np.nan if value is None else value
+        else:
+            value = value if value is not None else [None] * len(columns)
+            flat.update({c: np.nan if v is None else v for c, v in zip(columns, value, strict=True)})
+    return flat
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One dimension of the case space: its swept paths, their labels and the flat fields set."""
+
+    paths: tuple[str, ...]
+    labels: pd.DataFrame  # one row per value, a column per swept path (dots -> underscores)
+    fields: pd.DataFrame  # one row per value, the flat columns the paths set
+
+    def __len__(self) -> int:
+        return len(self.fields)
+
+
+def label_column(path: str) -> str:
+    return path.replace(".", "_")
+
+
+def _axis(config: Config, raw: Mapping, source: str, group: str, specs: dict) -> Axis:
+    labels: dict[str, list] = {}
+    fields: list[dict[str, Any]] = []
+    lengths = set()
+    for path, spec in specs.items():
+        where = f"{source}: sweep.{group}.{path}"
+        if path in cfg.SET_ONLY_PATHS:
+            raise ConfigError(f"{where}: {path!r} cannot be swept; sweep one of its fields")
+        try:
+            cfg.split_path(path)
+        except ConfigError as error:
+            raise ConfigError(f"{where}: {error}") from None
+        values = cfg.axis_values(spec, where)
+        if not values:
+            raise ConfigError(f"{where}: the axis has no values")
+        lengths.add(len(values))
+        labels[label_column(path)] = values
+        for i, value in enumerate(values):
+            case = cfg.validate(cfg.with_value(config, raw, path, value, where), f"{where}[{i}]")
+            flat = flatten(case)
+            if len(fields) <= i:
+                fields.append({})
+            fields[i].update({c: flat[c] for c in columns_of(path)})
+    if len(lengths) > 1:
+        sizes = {path: len(v) for path, v in labels.items()}
+        raise ConfigError(f"{source}: sweep.zip: axes must have equal lengths, got {sizes}")
+    return Axis(tuple(specs), pd.DataFrame(labels), pd.DataFrame(fields))
+
+
+class CaseSpace:
+    """The numbered cases of a config: the base case crossed with the sweep's axes."""
+
+    def __init__(self, config: Config, raw: Mapping, source: str, max_cases: int = MAX_CASES):
+        self.config = config
+        self.source = source
+        self.base = flatten(config)
+        grid = config.sweep.grid
+        self.axes = [_axis(config, raw, source, "grid", {path: spec}) for path, spec in grid.items()]
+        if config.sweep.zip:
+            self.axes.append(_axis(config, raw, source, "zip", config.sweep.zip))
+        self.swept = [p for axis in self.axes for p in axis.paths]
+        self.n_cases = math.prod(len(axis) for axis in self.axes)
+        if self.n_cases > max_cases:
+            raise ConfigError(
+                f"{source}: sweep: {self.n_cases:,} cases is more than {max_cases:,}; "
+                "pass --max-cases to allow it"
+            )
+        strides = np.cumprod([1] + [len(axis) for axis in reversed(self.axes)])[::-1]
+        self._strides = strides[1:]
+
+    def __len__(self) -> int:
+        return self.n_cases
+
+    def table(self, start: int = 0, stop: int | None = None) -> pd.DataFrame:
+        """Cases start..stop-1 (see `cases`)."""
+        stop = self.n_cases if stop is None else min(stop, self.n_cases)
+        return self.cases(np.arange(start, stop, dtype=np.int64))
+
+    def cases(self, case_id: np.ndarray) -> pd.DataFrame:
+        """The given cases: case_id, a column per swept path, every resolved flat field."""
+        case_id = np.asarray(case_id, dtype=np.int64)
+        columns: dict[str, Any] = {"case_id": case_id}
+        flat = {c: np.full(len(case_id), v) for c, v in self.base.items()}
+        for axis, stride in zip(self.axes, self._strides, strict=True):
+            index = (case_id // stride) % len(axis)
+            for col in axis.labels:
+                columns[col] = _take(axis.labels[col], index)
+            for col in axis.fields:
+                flat[col] = axis.fields[col].to_numpy()[index]
+        return resolve(pd.DataFrame({**columns, **flat}))
+
+    def check(self, block: int = 1_000_000) -> None:
+        """Check every case's cross-field rules and path; ConfigError names the first failure."""
+        for start in range(0, self.n_cases, block):
+            table = self.table(start, start + block)
+            check_table(table, self, params_of(table))
+
+
+def _take(values: pd.Series, index: np.ndarray) -> Any:
+    picked = values.to_numpy()[index]
+    if picked.dtype == object and all(isinstance(v, float | int) for v in picked):
+        return picked.astype(float)
+    if picked.dtype == object and any(isinstance(v, list) for v in picked):
+        return pd.Series(list(picked), dtype=object).map(lambda v: [float(x) for x in v]).to_list()
+    return picked
+
+
+def resolve(table: pd.DataFrame) -> pd.DataFrame:
+    """Fill defaults that depend on other fields: t_end, rotor inertia, and K_i = C_i / I_i."""
+    table["t_end"] = table["t_end"].astype(float).fillna(table["duration"])
+    for j in (1, 2, 3):
+        inertia = table[f"inertia{j}"].astype(float)
+        rotor = table[f"rotor_inertia{j}"].astype(float)
+        table[f"rotor_inertia{j}"] = rotor.fillna(inertia)
+        K, C = table[f"K{j}"].astype(float), table[f"C{j}"].astype(float)
+        table[f"given_both{j}"] = K.notna() & C.notna()
+        table[f"C{j}"] = C.fillna(K * inertia).fillna(0.0)
+        table[f"K{j}"] = K.fillna(table[f"C{j}"] / inertia)
+    table["payload_known"] = table["payload_known"].astype(bool)
+    for col in ("profile", "elbow", "impulse_mode"):
+        table[col] = table[col].astype(str)
+    return table
+
+
+def params_of(table: pd.DataFrame) -> np.ndarray:
+    """The kernels' parameter rows (n, N_PARAMS) of a resolved case table."""
+    L = layout
+    n = len(table)
+    p = np.zeros((n, L.N_PARAMS))
+
+    def put(index: int, columns: tuple[str, ...]) -> None:
+        for i, col in enumerate(columns):
+            p[:, index + i] = table[col].to_numpy(dtype=float)
+
+    put(L.LENGTH, _VECTOR_COLUMNS["arm.length"])
+    put(L.CENTROID, _VECTOR_COLUMNS["arm.centroid"])
+    put(L.MASS, _VECTOR_COLUMNS["arm.mass"])
+    put(L.INERTIA, _VECTOR_COLUMNS["arm.inertia"])
+    put(L.GRAVITY, ("gravity",))
+    put(L.START, _VECTOR_COLUMNS["trajectory.start"])
+    put(L.END, _VECTOR_COLUMNS["trajectory.end"])
+    p[:, L.START + 2] = np.deg2rad(p[:, L.START + 2])  # phi is written in degrees
+    p[:, L.END + 2] = np.deg2rad(p[:, L.END + 2])
+    put(L.DURATION, ("duration",))
+    p[:, L.PROFILE] = np.where(table["profile"] == "cubic", L.PROFILE_CUBIC, L.PROFILE_QUINTIC)
+    p[:, L.ELBOW] = np.where(table["elbow"] == "up", 1.0, -1.0)
+    ts = table["sampling_time"].to_numpy(dtype=float)
+    p[:, L.SAMPLING_TIME] = ts
+    p[:, L.N_SAMPLES] = np.round(table["t_end"].to_numpy(dtype=float) / ts)
+    n_sub = np.ceil(ts / table["max_step"].to_numpy(dtype=float) - 1e-9)
+    p[:, L.N_SUB] = n_sub
+    put(L.ROTOR_INERTIA, _VECTOR_COLUMNS["controller.rotor_inertia"])
+    put(L.POSITION_GAIN, ("position_gain",))
+    p[:, L.IMPULSE_MODE] = np.where(
+        table["impulse_mode"] == "hold", L.IMPULSE_HOLD, L.IMPULSE_INSTANT
+    )
+    put(L.DAMPING, _VECTOR_COLUMNS["damping.C"])
+    put(L.PAYLOAD_FORCE, ("payload_force",))
+    p[:, L.PAYLOAD_KNOWN] = table["payload_known"].to_numpy(dtype=float)
+    # The disturbance starts at the first RK4 substep boundary at or after its time (spec 5).
+    substep = ts / n_sub
+    p[:, L.DISTURBANCE_STEP] = np.ceil(table["disturbance_time"].to_numpy(float) / substep - 1e-9)
+    put(L.DISTURBANCE_TORQUE, _VECTOR_COLUMNS["disturbance.torque"])
+    put(L.DISTURBANCE_FORCE, _VECTOR_COLUMNS["disturbance.force"])
+    return p
+
+
+def case_keys(params: np.ndarray) -> list[str]:
+    """A stable hash of each resolved case (its parameter row), the same on every machine."""
+    rows = np.ascontiguousarray(params, dtype="<f8")
+    return [hashlib.blake2b(row.tobytes(), digest_size=8).hexdigest() for row in rows]
+
+
+def check_table(table: pd.DataFrame, space: CaseSpace, params: np.ndarray) -> None:
+    """Cross-field rules on resolved cases; ConfigError names the field and the first case."""
+
+    def fail(mask: np.ndarray, field: str, rule: str) -> None:
+        first = int(np.flatnonzero(mask)[0])
+        raise ConfigError(f"{space.source}: {field}: {rule}{_which(table, space, first)}")
+
+    for j in (1, 2, 3):
+        over = table[f"centroid{j}"] > table[f"length{j}"]
+        if over.any():
+            fail(over, f"arm.centroid{j}", "must lie on its link (0 <= centroid <= length)")
+        if table[f"given_both{j}"].any():
+            fail(table[f"given_both{j}"], f"damping.K{j}", "K and C are both given for this joint")
+    short = table["t_end"] < table["duration"] * (1 - 1e-9)
+    if short.any():
+        fail(short, "simulation.t_end", "must be at least trajectory.duration")
+    ratio = table["t_end"].to_numpy(float) / table["sampling_time"].to_numpy(float)
+    whole = np.abs(ratio - np.round(ratio)) <= 1e-9 * np.maximum(np.abs(ratio), 1.0)
+    if not whole.all():
+        fail(~whole, "simulation.t_end", "must be a whole number of sampling_time intervals")
+    path = _PATH_FIELDS
+    unique = table.drop_duplicates(subset=list(path)).index.to_numpy()
+    for i in unique:
+        k = path_failure(params[table.index.get_loc(i)])
+        if k >= 0:
+            t = k * table.at[i, "sampling_time"]
+            fail(
+                (table.index == i),
+                "trajectory",
+                f"the desired path is unreachable or singular (|sin q2| < 1e-6) at t = {t:.6g} s",
+            )
+
+
+_PATH_FIELDS = (
+    "length1", "length2", "length3", "start_x", "start_y", "start_phi",
+    "end_x", "end_y", "end_phi", "duration", "profile", "elbow", "sampling_time", "t_end",
+)  # fmt: skip
+
+
+def _which(table: pd.DataFrame, space: CaseSpace, row: int) -> str:
+    if not space.swept:
+        return ""
+    values = ", ".join(
+        f"{p}={table[label_column(p)].iloc[row]!r}" for p in space.swept
+    )
+    return f" (case {int(table['case_id'].iloc[row])}: {values})"
+
+
+def expand(config: Config, raw: Mapping, source: str, max_cases: int = MAX_CASES) -> CaseSpace:
+    """The checked case space of a config: every case validated before anything runs."""
+    space = CaseSpace(config, raw, source, max_cases)
+    space.check()
+    return space

@@ -1,0 +1,194 @@
+"""The `impulse-sweep` command: a thin layer over the library (config -> cases -> run -> figures).
+
+Every bad input exits with code 2 and a one-paragraph message naming the file and field,
+without a traceback (unless --debug); a run whose cases errored exits with 1.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .api import load_space
+from .cases import MAX_CASES
+from .config import ConfigError
+from .runner import RunError
+
+app = typer.Typer(
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    help="Parametric sweeps of impulse-based joint control for a planar 3R arm (C. Yang).",
+)
+_state = {"debug": False}
+
+ConfigPath = Annotated[Path, typer.Argument(help="A YAML sweep config, e.g. configs/paper.yaml.")]
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", metavar="PATH=VALUE", help="Override a config field (YAML value); repeatable."),
+]
+MaxCases = Annotated[int, typer.Option(help="Refuse sweeps larger than this.", min=1)]
+
+
+@app.callback()
+def main(
+    debug: Annotated[bool, typer.Option(help="Show Python tracebacks on errors.")] = False,
+) -> None:
+    _state["debug"] = debug
+
+
+def handles_errors(command):
+    """Turn library errors into a message and exit code 2 (a traceback only with --debug)."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except (ConfigError, RunError) as error:
+            if _state["debug"]:
+                raise
+            typer.echo(f"error: {error}", err=True)
+            raise typer.Exit(code=2) from None
+
+    return wrapper
+
+
+@app.command()
+@handles_errors
+def validate(config: ConfigPath, set_: SetOption = None, max_cases: MaxCases = MAX_CASES) -> None:
+    """Check a config and print its number of cases, without running anything."""
+    space = load_space(config, set_ or [], max_cases)
+    typer.echo(f"{config}: ok, {space.n_cases} cases")
+
+
+@app.command()
+@handles_errors
+def run(
+    config: ConfigPath,
+    out: Annotated[Path | None, typer.Option(help="Results directory [default: results/<name>].")] = None,
+    jobs: Annotated[int | None, typer.Option("--jobs", "-j", min=1, help="Worker processes [default: all cores].")] = None,
+    backend: Annotated[str, typer.Option(help="loky (this machine) or dask (a cluster).")] = "loky",
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786.")] = None,
+    chunk_size: Annotated[int | None, typer.Option(min=1, help="Cases per task [default: automatic].")] = None,
+    dry_run: Annotated[bool, typer.Option(help="Print the case count and the first cases; write nothing.")] = False,
+    overwrite: Annotated[bool, typer.Option(help="Replace results of another config in --out.")] = False,
+    set_: SetOption = None,
+    max_cases: MaxCases = MAX_CASES,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress output.")] = False,
+) -> None:
+    """Run a sweep into one Parquet dataset (resumes an interrupted run of the same config)."""
+    from . import runner
+
+    if backend not in ("loky", "dask"):
+        raise ConfigError(f"--backend {backend!r}: allowed: loky, dask")
+    if scheduler and backend != "dask":
+        raise ConfigError("--scheduler needs --backend dask")
+    space = load_space(config, set_ or [], max_cases)
+    out = out or Path("results") / space.config.name
+    if dry_run:
+        typer.echo(f"{config}: {space.n_cases} cases (dry run, nothing written)")
+        typer.echo(space.table(0, 10)[["case_id", *_swept_columns(space)]].to_string(index=False))
+        return
+    command = shlex.join(["impulse-sweep", *sys.argv[1:]])
+    with _progress(quiet) as progress:
+        try:
+            summary = runner.run(
+                space, out, jobs=jobs, backend=backend, scheduler=scheduler,
+                chunk_size=chunk_size, overwrite=overwrite, progress=progress, command=command,
+            )  # fmt: skip
+        except KeyboardInterrupt:
+            typer.echo(f"\ninterrupted; finished chunks are kept. Resume with:\n  {command}", err=True)
+            raise typer.Exit(code=130) from None
+    if not quiet:
+        counts = ", ".join(f"{v} {k}" for k, v in summary.counts.items())
+        resumed = summary.n_cases - summary.computed
+        note = f" ({resumed} resumed)" if resumed else ""
+        typer.echo(f"{summary.out_dir / 'cases.parquet'}: {summary.n_cases} cases{note}: {counts}", err=True)
+    if summary.errored:
+        raise typer.Exit(code=1)
+
+
+def _swept_columns(space) -> list[str]:
+    from .cases import label_column
+
+    return [label_column(p) for p in space.swept]
+
+
+class _progress:
+    """A live bar on a terminal, plain log lines otherwise, nothing with --quiet."""
+
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+        self.bar = None
+        self.last = 0.0
+        self.start = time.monotonic()
+
+    def __enter__(self):
+        if self.quiet:
+            return None
+        if sys.stderr.isatty():
+            from rich.progress import (
+                BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn, TextColumn,
+                TimeRemainingColumn,
+            )  # fmt: skip
+
+            self.bar = Progress(
+                TextColumn("cases"), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(),
+                TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), transient=True,
+            )  # fmt: skip
+            self.bar.__enter__()
+            self.task = self.bar.add_task("run", total=None, rate="")
+        return self.update
+
+    def update(self, done: int, total: int) -> None:
+        elapsed = max(time.monotonic() - self.start, 1e-9)
+        rate = f"{done / elapsed:,.0f} cases/s"
+        if self.bar is not None:
+            self.bar.update(self.task, completed=done, total=total, rate=rate)
+        elif done == total or time.monotonic() - self.last > 2.0:
+            self.last = time.monotonic()
+            typer.echo(f"[run] {done}/{total} cases ({100 * done / max(total, 1):.0f}%), {rate}", err=True)
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+        return False
+
+
+@app.command()
+@handles_errors
+def simulate(
+    config: ConfigPath,
+    case: Annotated[int, typer.Option(help="Case number of the sweep [default: 0].")] = 0,
+    set_: SetOption = None,
+    out: Annotated[Path | None, typer.Option(help="Write the trajectory to this Parquet file.")] = None,
+    json_: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
+) -> None:
+    """Run one case and print its metrics (and write its trajectory with --out)."""
+    from .runner import write_parquet
+    from .simulate import simulate_case
+
+    space = load_space(config, set_ or [])
+    result = simulate_case(space, case)
+    if out is not None:
+        try:
+            write_parquet(result.trajectory, out)
+        except OSError as error:
+            raise RunError(f"--out {out}: cannot write ({error})") from None
+    if json_:
+        typer.echo(json.dumps({"case_id": case, "status": result.status, **result.metrics}))
+        return
+    typer.echo(f"case {case} of {config}: {result.status}")
+    for name, value in result.metrics.items():
+        typer.echo(f"  {name:<22} {value:.6g}")
+
+
+if __name__ == "__main__":
+    app()

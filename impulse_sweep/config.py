@@ -1,0 +1,324 @@
+"""The YAML config: schema, defaults, loading and `--set` overrides.
+
+A config is validated once, here; everything downstream receives a `Config` whose fields are
+already checked (types, ranges, finiteness, unknown keys). Cross-field rules that a sweep can
+break case by case (a centroid beyond its link, t_end and sampling_time, K with C) are checked
+over the expanded cases in `impulse_sweep.cases`.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+
+from .arm import PRESETS
+
+
+class ConfigError(ValueError):
+    """A bad config or command-line input; the message names the file, the field and the rule."""
+
+
+def _broadcast(n: int):
+    def broadcast(value: Any) -> Any:
+        return [value] * n if isinstance(value, int | float) and not isinstance(value, bool) else value
+
+    return BeforeValidator(broadcast)
+
+
+Real = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Vec3 = Annotated[list[Real], Field(min_length=3, max_length=3), _broadcast(3)]
+PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3), _broadcast(3)]
+NonNegativeVec3 = Annotated[list[NonNegative], Field(min_length=3, max_length=3), _broadcast(3)]
+# Damping per joint: a value, or null where the other of K / C is given for that joint.
+DampingVec3 = Annotated[
+    list[NonNegative | None], Field(min_length=3, max_length=3), _broadcast(3)
+]
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class ArmSpec(Section):
+    length: PositiveVec3
+    centroid: NonNegativeVec3
+    mass: PositiveVec3
+    inertia: PositiveVec3
+    gravity: NonNegative = 9.81
+
+    @model_validator(mode="after")
+    def _centroid_on_link(self) -> ArmSpec:
+        for j, (r, l) in enumerate(zip(self.centroid, self.length, strict=True), start=1):
+            if r > l:
+                raise ValueError(f"centroid{j} = {r} lies beyond its link (length{j} = {l})")
+        return self
+
+
+class Trajectory(Section):
+    start: Annotated[list[Real], Field(min_length=3, max_length=3)]  # x m, y m, phi deg
+    end: Annotated[list[Real], Field(min_length=3, max_length=3)]
+    duration: Positive = 2.0
+    profile: Literal["quintic", "cubic"] = "quintic"
+    elbow: Literal["up", "down"] = "up"
+
+
+class Simulation(Section):
+    sampling_time: Positive = 0.005
+    t_end: Positive | None = None  # default: the trajectory's duration
+    max_step: Positive = 0.001
+
+
+class Controller(Section):
+    rotor_inertia: NonNegativeVec3 | None = None  # default: the arm's link inertias
+    position_gain: NonNegative = 0.0
+    impulse_mode: Literal["instant", "hold"] = "instant"
+
+
+class Damping(Section):
+    K: DampingVec3 | None = None  # K_i = C_i / I_i (1/s), Section 3
+    C: DampingVec3 | None = None  # C_i (N m s/rad)
+
+    @model_validator(mode="after")
+    def _one_per_joint(self) -> Damping:
+        for j in range(3):
+            if self.K is not None and self.C is not None:
+                if self.K[j] is not None and self.C[j] is not None:
+                    raise ValueError(f"joint {j + 1} has both K and C; give one of them")
+        return self
+
+
+class Payload(Section):
+    force: Real = 0.0  # W (N), a weight at the tip
+    known: bool = False  # does the feedforward compensate it?
+
+
+class Disturbance(Section):
+    time: NonNegative = 0.0
+    torque: Vec3 = [0.0, 0.0, 0.0]
+    force: Annotated[list[Real], Field(min_length=2, max_length=2)] = [0.0, 0.0]
+
+
+class Range(Section):
+    range: Annotated[list[Real], Field(min_length=3, max_length=3)]
+
+
+class Linspace(Section):
+    linspace: Annotated[list[Real], Field(min_length=3, max_length=3)]
+
+
+class Logspace(Section):
+    logspace: Annotated[list[Real], Field(min_length=3, max_length=3)]
+
+
+AxisSpec = Annotated[list[Any], Field(min_length=1)] | Linspace | Logspace | Range
+
+
+class Sweep(Section):
+    grid: dict[str, AxisSpec] = {}
+    zip: dict[str, AxisSpec] = {}
+
+
+class Config(Section):
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
+    arm: str | ArmSpec = "yang3r"
+    trajectory: Trajectory
+    simulation: Simulation = Simulation()
+    controller: Controller = Controller()
+    damping: Damping = Damping()
+    payload: Payload = Payload()
+    disturbance: Disturbance = Disturbance()
+    sweep: Sweep = Sweep()
+
+    @model_validator(mode="after")
+    def _checks(self) -> Config:
+        if ".." in self.name or self.name == ".":
+            raise ValueError("name must not be '.' or contain '..'")
+        if isinstance(self.arm, str) and self.arm not in PRESETS:
+            raise ValueError(f"arm: unknown preset {self.arm!r}; allowed: {sorted(PRESETS)}")
+        return self
+
+    def arm_spec(self) -> ArmSpec:
+        """The arm as explicit values (a preset resolved)."""
+        if isinstance(self.arm, ArmSpec):
+            return self.arm
+        preset = PRESETS[self.arm]
+        return ArmSpec(
+            length=list(preset.length),
+            centroid=list(preset.centroid),
+            mass=list(preset.mass),
+            inertia=list(preset.inertia),
+            gravity=preset.gravity,
+        )
+
+
+# Every leaf of the schema a sweep axis or `--set` may name, with its number of components.
+VECTOR_SIZES = {
+    "arm.length": 3, "arm.centroid": 3, "arm.mass": 3, "arm.inertia": 3, "arm.gravity": 0,
+    "trajectory.start": 3, "trajectory.end": 3, "trajectory.duration": 0,
+    "trajectory.profile": 0, "trajectory.elbow": 0,
+    "simulation.sampling_time": 0, "simulation.t_end": 0, "simulation.max_step": 0,
+    "controller.rotor_inertia": 3, "controller.position_gain": 0, "controller.impulse_mode": 0,
+    "damping.K": 3, "damping.C": 3,
+    "payload.force": 0, "payload.known": 0,
+    "disturbance.time": 0, "disturbance.torque": 3, "disturbance.force": 2,
+}  # fmt: skip
+SET_ONLY_PATHS = ("name", "arm")  # settable with --set, not sweepable
+
+
+def split_path(path: str) -> tuple[str, int | None]:
+    """'damping.K3' -> ('damping.K', 2); 'damping.K' -> ('damping.K', None).
+
+    Raises ConfigError for a path that is not a leaf of the schema.
+    """
+    if path in VECTOR_SIZES:
+        return path, None
+    match = re.fullmatch(r"(.+?)([1-9])", path)
+    if match and VECTOR_SIZES.get(match[1], 0) >= int(match[2]):
+        return match[1], int(match[2]) - 1
+    raise ConfigError(
+        f"unknown path {path!r}; allowed: {', '.join(VECTOR_SIZES)} "
+        "(vectors also take a component suffix 1..3, e.g. damping.K3)"
+    )
+
+
+def format_validation_error(error: ValidationError, source: str, prefix: str = "") -> str:
+    lines = []
+    for item in error.errors():
+        loc = ".".join(str(p) for p in item["loc"] if not _is_union_tag(p))
+        where = ".".join(p for p in (prefix, loc) if p) or "(top level)"
+        message = item["msg"].removeprefix("Value error, ")
+        if item["type"] == "extra_forbidden":
+            message = "unknown key"
+        elif "input" in item and item["type"] != "missing" and not isinstance(item["input"], dict):
+            message += f" (got {item['input']!r})"
+        lines.append(f"{source}: {where}: {message}")
+    return "\n".join(dict.fromkeys(lines))
+
+
+def _is_union_tag(part: Any) -> bool:
+    # pydantic names the union member it tried ('list[...]', 'ArmSpec', 'function-before[...]').
+    return isinstance(part, str) and (
+        "[" in part or part in {"ArmSpec", "Linspace", "Logspace", "Range", "str"}
+    )
+
+
+def validate(raw: Any, source: str) -> Config:
+    """Validate a config mapping; raise ConfigError with every problem found."""
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{source}: the config must be a mapping of sections, got {raw!r}")
+    try:
+        return Config.model_validate(raw)
+    except ValidationError as error:
+        raise ConfigError(format_validation_error(error, source)) from None
+
+
+def read_yaml(path: Path) -> Any:
+    """Read a YAML file safely (no object-constructing tags); ConfigError on any problem."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: no such file")
+    if not path.is_file():
+        raise ConfigError(f"{path}: is not a file")
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path}: cannot be read: {error}") from None
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """'simulation.t_end=3' -> ('simulation.t_end', 3), the value parsed as YAML."""
+    path, sep, value = text.partition("=")
+    if not sep or not path:
+        raise ConfigError(f"--set {text!r}: expected PATH=VALUE")
+    if path not in SET_ONLY_PATHS:
+        split_path(path)
+    try:
+        return path, yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise ConfigError(f"--set {text!r}: the value is not valid YAML") from None
+
+
+def with_value(config: Config, raw: Mapping, path: str, value: Any, source: str) -> dict:
+    """A copy of the raw mapping with `value` at `path` (a component path sets one entry)."""
+    raw = copy.deepcopy(dict(raw))
+    if path in SET_ONLY_PATHS:
+        raw[path] = value
+        return raw
+    base, component = split_path(path)
+    section, field = base.split(".")
+    if section == "arm" and isinstance(raw.get("arm", "yang3r"), str):
+        raw["arm"] = config.arm_spec().model_dump()
+    if not isinstance(raw.get(section, {}), dict):
+        raise ConfigError(f"{source}: {section}: must be a mapping")
+    target = raw.setdefault(section, {})
+    if component is not None:
+        vector = list(current_vector(config, base))
+        vector[component] = value
+        value = vector
+    target[field] = value
+    return raw
+
+
+def current_vector(config: Config, base: str) -> list:
+    """The resolved value of a vector field (defaults filled in), for setting one entry."""
+    section, field = base.split(".")
+    if section == "arm":
+        return list(getattr(config.arm_spec(), field))
+    if base == "controller.rotor_inertia" and config.controller.rotor_inertia is None:
+        return list(config.arm_spec().inertia)
+    value = getattr(getattr(config, section), field)
+    return [None] * 3 if value is None else list(value)
+
+
+def load(path: Path, overrides: list[str] = ()) -> tuple[Config, dict]:
+    """Read, override (`--set PATH=VALUE`, in order) and validate a config file.
+
+    Returns the validated config and the raw mapping it came from (with the overrides).
+    """
+    source = str(path)
+    raw = read_yaml(Path(path))
+    config = validate(raw, source)
+    for text in overrides:
+        key, value = parse_override(text)
+        raw = with_value(config, raw, key, value, source)
+        config = validate(raw, f"{source} (after --set {text})")
+    return config, raw
+
+
+def axis_values(spec: Any, where: str) -> list:
+    """The list of values an axis spec stands for (list, linspace, logspace or range)."""
+    import numpy as np
+
+    if isinstance(spec, list):
+        return spec
+    if isinstance(spec, Range):
+        a, b, step = spec.range
+        if step == 0 or (b - a) / step < 0:
+            raise ConfigError(f"{where}: range [a, b, step] needs a step that goes from a to b")
+        n = math.floor((b - a) / step + 1e-9) + 1
+        return [a + i * step for i in range(n)]
+    a, b, n = spec.linspace if isinstance(spec, Linspace) else spec.logspace
+    if n != int(n) or n < 1:
+        raise ConfigError(f"{where}: the number of points must be a whole number >= 1, got {n}")
+    values = np.linspace(a, b, int(n))
+    if isinstance(spec, Logspace):
+        values = 10.0**values
+    return values.tolist()

@@ -1,0 +1,1 @@
+"""Jitted physics: kernels on plain float arrays and scalars (numpy and numba only)."""

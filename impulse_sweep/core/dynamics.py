@@ -1,0 +1,175 @@
+"""Closed-form dynamics of the planar 3R arm (eqs. 1-19), in scalar form for the hot loop.
+
+Derivation (docs/model.md): with absolute link angles a = L q (L lower-triangular ones), the
+centroid of link k is p_k = sum_i rho_ki (cos a_i, sin a_i), rho_ki = l_i (i < k), r_k (i = k).
+The kinetic energy (eq. 2-4) is 1/2 ad^T D(a) ad with
+
+    D_ij = beta_ij cos(a_i - a_j) + delta_ij I_i,    beta_ij = sum_k m_k rho_ki rho_kj,
+
+Lagrange's equation (eq. 1) gives D ad' + c = Q_abs, with the inertia power terms (eq. 10-13)
+
+    c_i = sum_j beta_ij sin(a_i - a_j) ad_j^2,
+
+gravity G_i = g gamma_i cos a_i (gamma_i = sum_k m_k rho_ki), and a tip force F contributing
+l_i (-sin a_i Fx + cos a_i Fy). Joint-space terms follow from ad = L qd: M = L^T D L,
+h = L^T c, g(q) = L^T G, and joint torques enter as Q_abs = L^-T tau (tau_i - tau_{i+1}).
+"""
+
+import numpy as np
+
+from .jit import jit
+from .layout import CENTROID, GRAVITY, INERTIA, LENGTH, MASS
+
+# Indices into the per-case constants array built by `arm_constants`.
+B11, B12, B13, B22, B23, B33, G1, G2, G3, I1, I2, I3, GRAV, L1, L2, L3 = range(16)
+N_CONSTANTS = 16
+
+
+@jit
+def arm_constants(params):
+    """Mass-distribution constants (beta, gamma, I, g, l) of one case's parameter row."""
+    l1, l2, l3 = params[LENGTH], params[LENGTH + 1], params[LENGTH + 2]
+    r1, r2, r3 = params[CENTROID], params[CENTROID + 1], params[CENTROID + 2]
+    m1, m2, m3 = params[MASS], params[MASS + 1], params[MASS + 2]
+    k = np.empty(N_CONSTANTS)
+    k[B11] = m1 * r1 * r1 + (m2 + m3) * l1 * l1
+    k[B12] = (m2 * r2 + m3 * l2) * l1
+    k[B13] = m3 * r3 * l1
+    k[B22] = m2 * r2 * r2 + m3 * l2 * l2
+    k[B23] = m3 * r3 * l2
+    k[B33] = m3 * r3 * r3
+    k[G1] = m1 * r1 + (m2 + m3) * l1
+    k[G2] = m2 * r2 + m3 * l2
+    k[G3] = m3 * r3
+    k[I1], k[I2], k[I3] = params[INERTIA], params[INERTIA + 1], params[INERTIA + 2]
+    k[GRAV] = params[GRAVITY]
+    k[L1], k[L2], k[L3] = l1, l2, l3
+    return k
+
+
+@jit
+def link_trig(q1, q2, q3):
+    """cos and sin of the absolute link angles a_1, a_2, a_3, shared by every term."""
+    a2 = q1 + q2
+    a3 = a2 + q3
+    return np.cos(q1), np.sin(q1), np.cos(a2), np.sin(a2), np.cos(a3), np.sin(a3)
+
+
+@jit
+def absolute_inertia(k, c1, s1, c2, s2, c3, s3):
+    """Upper triangle (d11, d12, d13, d22, d23, d33) of D(a) and the sines sin(a_i - a_j)."""
+    s12 = s1 * c2 - c1 * s2
+    s13 = s1 * c3 - c1 * s3
+    s23 = s2 * c3 - c2 * s3
+    d12 = k[B12] * (c1 * c2 + s1 * s2)
+    d13 = k[B13] * (c1 * c3 + s1 * s3)
+    d23 = k[B23] * (c2 * c3 + s2 * s3)
+    return (k[B11] + k[I1], d12, d13, k[B22] + k[I2], d23, k[B33] + k[I3]), (s12, s13, s23)
+
+
+@jit
+def absolute_bias(k, sines, ad1, ad2, ad3):
+    """Inertia power terms c(a, ad) in absolute coordinates (eqs. 10-13)."""
+    s12, s13, s23 = sines
+    w1, w2, w3 = ad1 * ad1, ad2 * ad2, ad3 * ad3
+    b12, b13, b23 = k[B12] * s12, k[B13] * s13, k[B23] * s23
+    return b12 * w2 + b13 * w3, -b12 * w1 + b23 * w3, -b13 * w1 - b23 * w2
+
+
+@jit
+def absolute_load(k, c1, s1, c2, s2, c3, s3, fx, fy):
+    """Generalized forces of gravity (sign: as a load, Q = -dV/da) and a tip force (eq. 14)."""
+    g = k[GRAV]
+    return (
+        k[L1] * (fy * c1 - fx * s1) - g * k[G1] * c1,
+        k[L2] * (fy * c2 - fx * s2) - g * k[G2] * c2,
+        k[L3] * (fy * c3 - fx * s3) - g * k[G3] * c3,
+    )
+
+
+@jit
+def solve_symmetric(d, r1, r2, r3):
+    """x = D^-1 r for a symmetric 3x3 D = (d11, d12, d13, d22, d23, d33), by cofactors."""
+    a, b, c, e, f, i = d
+    A11 = e * i - f * f
+    A12 = c * f - b * i
+    A13 = b * f - c * e
+    A22 = a * i - c * c
+    A23 = b * c - a * f
+    A33 = a * e - b * b
+    inv_det = 1.0 / (a * A11 + b * A12 + c * A13)
+    return (
+        (A11 * r1 + A12 * r2 + A13 * r3) * inv_det,
+        (A12 * r1 + A22 * r2 + A23 * r3) * inv_det,
+        (A13 * r1 + A23 * r2 + A33 * r3) * inv_det,
+    )
+
+
+@jit
+def joint_accelerations(k, q1, q2, q3, qd1, qd2, qd3, tau1, tau2, tau3, fx, fy):
+    """qdd of eq. 19 under joint torques tau and a tip force (fx, fy), in one pass."""
+    c1, s1, c2, s2, c3, s3 = link_trig(q1, q2, q3)
+    d, sines = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    ad2 = qd1 + qd2
+    cb1, cb2, cb3 = absolute_bias(k, sines, qd1, ad2, ad2 + qd3)
+    ql1, ql2, ql3 = absolute_load(k, c1, s1, c2, s2, c3, s3, fx, fy)
+    add1, add2, add3 = solve_symmetric(
+        d, tau1 - tau2 + ql1 - cb1, tau2 - tau3 + ql2 - cb2, tau3 + ql3 - cb3
+    )
+    return add1, add2 - add1, add3 - add2
+
+
+@jit
+def inverse_dynamics(k, q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3, fx, fy):
+    """Joint torques tau = M qdd + h + g - J^T [fx, fy, 0] (eq. 16 without damping)."""
+    c1, s1, c2, s2, c3, s3 = link_trig(q1, q2, q3)
+    d, sines = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    d11, d12, d13, d22, d23, d33 = d
+    ad2 = qd1 + qd2
+    cb1, cb2, cb3 = absolute_bias(k, sines, qd1, ad2, ad2 + qd3)
+    ql1, ql2, ql3 = absolute_load(k, c1, s1, c2, s2, c3, s3, fx, fy)
+    add1 = qdd1
+    add2 = add1 + qdd2
+    add3 = add2 + qdd3
+    Q1 = d11 * add1 + d12 * add2 + d13 * add3 + cb1 - ql1
+    Q2 = d12 * add1 + d22 * add2 + d23 * add3 + cb2 - ql2
+    Q3 = d13 * add1 + d23 * add2 + d33 * add3 + cb3 - ql3
+    return Q1 + Q2 + Q3, Q2 + Q3, Q3  # L^T Q
+
+
+@jit
+def impulse_response(k, q1, q2, q3, j1, j2, j3):
+    """Joint-rate jump M(q)^-1 J of an impulsive joint torque J (eq. 20)."""
+    c1, s1, c2, s2, c3, s3 = link_trig(q1, q2, q3)
+    d, _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    a1, a2, a3 = solve_symmetric(d, j1 - j2, j2 - j3, j3)
+    return a1, a2 - a1, a3 - a2
+
+
+@jit
+def mass_matrix_into(k, q, out):
+    """Fill out (3, 3) with M(q) = L^T D L (eq. 5)."""
+    c1, s1, c2, s2, c3, s3 = link_trig(q[0], q[1], q[2])
+    (d11, d12, d13, d22, d23, d33), _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    out[2, 2] = d33
+    out[1, 2] = out[2, 1] = d23 + d33
+    out[1, 1] = d22 + 2.0 * d23 + d33
+    out[0, 2] = out[2, 0] = d13 + d23 + d33
+    out[0, 1] = out[1, 0] = d12 + d13 + d22 + 2.0 * d23 + d33
+    out[0, 0] = d11 + d22 + d33 + 2.0 * (d12 + d13 + d23)
+
+
+@jit
+def energy(k, q1, q2, q3, qd1, qd2, qd3):
+    """Kinetic plus gravitational potential energy (J), for conservation checks."""
+    c1, s1, c2, s2, c3, s3 = link_trig(q1, q2, q3)
+    d, _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    d11, d12, d13, d22, d23, d33 = d
+    ad1 = qd1
+    ad2 = ad1 + qd2
+    ad3 = ad2 + qd3
+    kinetic = 0.5 * (d11 * ad1 * ad1 + d22 * ad2 * ad2 + d33 * ad3 * ad3) + (
+        d12 * ad1 * ad2 + d13 * ad1 * ad3 + d23 * ad2 * ad3
+    )
+    potential = k[GRAV] * (k[G1] * s1 + k[G2] * s2 + k[G3] * s3)
+    return kinetic + potential

@@ -1,0 +1,338 @@
+"""Run a case space in chunks, in parallel, into one resumable Parquet dataset.
+
+Layout of a results directory:
+    config.yaml     the resolved config as run
+    manifest.json   provenance: config hash, versions, command, times, counts
+    parts/          one Parquet file per finished chunk (written to a temporary name, renamed)
+    cases.parquet   every case, sorted by case_id, merged from parts/ when the run completes
+
+Rerunning the same config into the same directory resumes: cases found in parts/ are not
+recomputed. Cases are independent and each takes the same code path in any chunk, so the
+metric columns are bit-identical for any jobs, chunk size, backend or order of completion.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import fcntl
+import hashlib
+import json
+import math
+import os
+import platform
+import shutil
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import yaml
+
+from .cases import CaseSpace, case_keys, label_column, params_of
+from .config import ConfigError
+from .core import layout
+from .core.engine import simulate_many
+
+CASES_FILE = "cases.parquet"
+MANIFEST_FILE = "manifest.json"
+CONFIG_FILE = "config.yaml"
+PARTS_DIR = "parts"
+LOCK_FILE = ".lock"
+STATUS_NAMES = {layout.STATUS_OK: "ok", layout.STATUS_DIVERGED: "diverged"}
+# Resolved per-case parameters written beside the swept columns (sweep-runner spec 2).
+PARAMETER_COLUMNS = (
+    "K1", "K2", "K3", "C1", "C2", "C3", "rotor_inertia1", "rotor_inertia2", "rotor_inertia3",
+    "sampling_time", "payload_force", "payload_known", "position_gain", "impulse_mode",
+)  # fmt: skip
+Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
+
+
+class RunError(RuntimeError):
+    """A run that cannot start or go on (busy or foreign directory, unwritable disk)."""
+
+
+@dataclass
+class RunSummary:
+    out_dir: Path
+    n_cases: int
+    computed: int  # cases computed by this invocation (the rest were resumed)
+    counts: dict[str, int] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def errored(self) -> int:
+        return self.counts.get("error", 0)
+
+
+def config_hash(space: CaseSpace) -> str:
+    text = json.dumps(space.config.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def default_chunk_size(n_cases: int, jobs: int) -> int:
+    # Several chunks per worker for load balance and resume granularity, but at least a few
+    # hundred cases each so dispatch costs stay negligible next to ~0.4 ms per case.
+    return int(min(4096, max(256, math.ceil(n_cases / (4 * jobs)))))
+
+
+def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel = simulate_many) -> pd.DataFrame:
+    """Simulate the given cases; a case whose kernel raises is recorded as status 'error'."""
+    table = space.cases(case_id)
+    params = params_of(table)
+    n = len(table)
+    metrics = np.full((n, layout.N_METRICS), np.nan)
+    codes = np.zeros(n, dtype=np.int64)
+    status = np.empty(n, dtype=object)
+    messages = np.full(n, "", dtype=object)
+    start = time.perf_counter()
+    try:
+        kernel(params, metrics, codes)
+        status[:] = [STATUS_NAMES[c] for c in codes]
+    except Exception:  # find the cases that raise, one by one
+        for i in range(n):
+            try:
+                kernel(params[i : i + 1], metrics[i : i + 1], codes[i : i + 1])
+                status[i] = STATUS_NAMES[int(codes[i])]
+            except Exception as error:
+                metrics[i] = np.nan
+                status[i] = "error"
+                messages[i] = f"{type(error).__name__}: {error}"
+    wall = (time.perf_counter() - start) / max(n, 1)
+    return result_frame(space, table, params, metrics, status, messages, wall)
+
+
+def result_frame(space, table, params, metrics, status, messages, wall) -> pd.DataFrame:
+    labels = [label_column(p) for p in space.swept]
+    out = {"case_id": table["case_id"].to_numpy(), "case_key": case_keys(params)}
+    out.update({col: table[col] for col in labels if col not in PARAMETER_COLUMNS})
+    out.update({col: table[col] for col in PARAMETER_COLUMNS})
+    out.update({name: metrics[:, i] for i, name in enumerate(layout.METRIC_NAMES)})
+    out["status"] = status.astype(str)
+    out["message"] = messages.astype(str)
+    out["wall_time_s"] = np.full(len(table), wall)
+    return pd.DataFrame(out).reset_index(drop=True)
+
+
+def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_parquet(frame: pd.DataFrame, path: Path) -> None:
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    _atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def write_text(path: Path, text: str) -> None:
+    _atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def versions() -> dict[str, str]:
+    names = ("impulse-sweep", "numpy", "numba", "pandas", "pyarrow", "joblib", "pydantic")
+    found = {"python": platform.python_version()}
+    for name in names:
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            found[name] = metadata.version(name)
+    return found
+
+
+def read_manifest(out_dir: Path) -> dict | None:
+    path = out_dir / MANIFEST_FILE
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise RunError(f"{path}: unreadable manifest ({error})") from None
+
+
+@contextlib.contextmanager
+def locked(out_dir: Path) -> Iterator[None]:
+    """Hold an exclusive lock on a results directory; a second run into it is refused."""
+    with open(out_dir / LOCK_FILE, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunError(f"{out_dir}: another run is writing here (locked); wait for it") from None
+        yield
+
+
+def prepare(out_dir: Path, digest: str, overwrite: bool) -> None:
+    """Refuse a directory that holds another config's results (unless overwrite)."""
+    if not out_dir.exists():
+        return
+    if not out_dir.is_dir():
+        raise ConfigError(f"--out {out_dir}: exists and is not a directory")
+    manifest = read_manifest(out_dir)
+    if overwrite:
+        return
+    if manifest is None and any(p.name != LOCK_FILE for p in out_dir.iterdir()):
+        raise ConfigError(
+            f"--out {out_dir}: not empty and not a results directory; "
+            "choose another --out or pass --overwrite"
+        )
+    if manifest is not None and manifest.get("config_hash") != digest:
+        raise ConfigError(
+            f"--out {out_dir}: holds results of a different config; "
+            "choose another --out or pass --overwrite to replace them"
+        )
+
+
+def finished_cases(out_dir: Path) -> np.ndarray:
+    """case_ids already computed: in cases.parquet, or in the parts of an unfinished run."""
+    files = [out_dir / CASES_FILE] if (out_dir / CASES_FILE).exists() else []
+    files += sorted((out_dir / PARTS_DIR).glob("part-*.parquet"))
+    ids = [pq.read_table(f, columns=["case_id"])["case_id"].to_numpy() for f in files]
+    return np.unique(np.concatenate(ids)) if ids else np.empty(0, dtype=np.int64)
+
+
+def run(
+    space: CaseSpace,
+    out_dir: Path,
+    *,
+    jobs: int | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    chunk_size: int | None = None,
+    overwrite: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+    command: str | None = None,
+    kernel: Kernel = simulate_many,
+) -> RunSummary:
+    """Run every case of `space` into `out_dir`, resuming what an earlier run finished.
+
+    Parameters
+    ----------
+    jobs : worker processes (default: all cores); a sweep that fits one chunk runs in-process.
+    backend : "loky" (this machine) or "dask" (a dask.distributed cluster, `scheduler` address,
+        or a LocalCluster when None).
+    progress : called as progress(done, total) as cases finish.
+    kernel : the block simulator, ``kernel(params, metrics, status)``; replaceable in tests.
+    """
+    out_dir = Path(out_dir)
+    digest = config_hash(space)
+    prepare(out_dir, digest, overwrite)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RunError(f"--out {out_dir}: cannot create the directory ({error})") from None
+    if not os.access(out_dir, os.W_OK):
+        raise RunError(f"--out {out_dir}: the directory is not writable")
+    jobs = jobs or os.cpu_count() or 1
+    started = time.time()
+    with locked(out_dir):
+        if overwrite:
+            for name in (CASES_FILE, MANIFEST_FILE, CONFIG_FILE):
+                (out_dir / name).unlink(missing_ok=True)
+            shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
+        parts = out_dir / PARTS_DIR
+        parts.mkdir(exist_ok=True)
+        manifest = read_manifest(out_dir) or {}
+        manifest.update(
+            {
+                "name": space.config.name,
+                "config_hash": digest,
+                "n_cases": space.n_cases,
+                "status": "running",
+                "command": command or " ".join(sys.argv),
+                "started": manifest.get("started") or _now(),
+                "versions": versions(),
+                "cores": os.cpu_count(),
+                "backend": backend,
+                "jobs": jobs,
+            }
+        )
+        write_text(out_dir / CONFIG_FILE, yaml.safe_dump(space.config.model_dump(mode="json"), sort_keys=False))
+        write_text(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
+
+        done = finished_cases(out_dir)
+        todo = np.setdiff1d(np.arange(space.n_cases, dtype=np.int64), done)
+        size = chunk_size or default_chunk_size(space.n_cases, jobs)
+        chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
+        report = progress or (lambda done, total: None)
+        count = len(done)
+        report(count, space.n_cases)
+        for frame in _execute(space, chunks, jobs, backend, scheduler, kernel):
+            first, last = int(frame["case_id"].iloc[0]), int(frame["case_id"].iloc[-1])
+            try:
+                write_parquet(frame, parts / f"part-{first:010d}-{last:010d}.parquet")
+            except OSError as error:
+                raise RunError(f"{parts}: cannot write results ({error}); finished chunks are kept") from None
+            count += len(frame)
+            report(count, space.n_cases)
+
+        counts = merge(out_dir)
+        manifest.update(
+            {"status": "complete", "finished": _now(), "counts": counts, "seconds": time.time() - started}
+        )
+        write_text(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
+    return RunSummary(out_dir, space.n_cases, len(todo), counts, time.time() - started)
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+
+
+def _execute(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.DataFrame]:
+    """Yield finished chunks' frames in order of completion."""
+    if not chunks:
+        return
+    if len(chunks) == 1 and backend == "loky" or jobs == 1 and backend == "loky":
+        for ids in chunks:  # in-process: no worker start-up for a small sweep
+            yield run_chunk(space, ids, kernel)
+        return
+    import joblib
+
+    tasks = (joblib.delayed(run_chunk)(space, ids, kernel) for ids in chunks)
+    if backend == "dask":
+        with _dask_client(scheduler, jobs), joblib.parallel_config(backend="dask"):
+            yield from joblib.Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
+        return
+    yield from joblib.Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
+
+
+@contextlib.contextmanager
+def _dask_client(scheduler: str | None, jobs: int) -> Iterator[None]:
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise RunError("--backend dask needs the dask extra: pip install 'impulse-sweep[dask]'") from None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as error:
+            raise RunError(f"--scheduler {scheduler}: cannot connect ({error})") from None
+        with client:
+            yield
+        return
+    with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True) as cluster, Client(cluster):
+        yield
+
+
+def merge(out_dir: Path) -> dict[str, int]:
+    """Merge parts/ into cases.parquet (sorted by case_id, a row group per part); count status."""
+    files = sorted((out_dir / PARTS_DIR).glob("part-*.parquet"))
+    tables = [pq.read_table(f) for f in files]
+    if (out_dir / CASES_FILE).exists():
+        tables.insert(0, pq.read_table(out_dir / CASES_FILE))
+    table = pa.concat_tables(tables, promote_options="default") if tables else None
+    if table is not None:
+        table = table.sort_by("case_id")
+        ids = table["case_id"].to_numpy()
+        if len(np.unique(ids)) != len(ids):
+            raise RunError(f"{out_dir}: duplicate case_id in parts; rerun with --overwrite")
+        _atomic_write(out_dir / CASES_FILE, lambda tmp: pq.write_table(table, tmp, row_group_size=65536))
+    shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
+    status = table["status"].to_pylist() if table is not None else []
+    return {name: status.count(name) for name in ("ok", "diverged", "error")}
