@@ -178,7 +178,8 @@ VECTOR_SIZES = {
     "payload.force": 0, "payload.known": 0,
     "disturbance.time": 0, "disturbance.torque": 3, "disturbance.force": 2,
 }  # fmt: skip
-SET_ONLY_PATHS = ("name", "arm")  # settable with --set, not sweepable
+SET_ONLY_PATHS = ("name", "arm", "sweep")  # settable with --set, not sweepable
+SWEEP_GROUPS = ("sweep.grid.", "sweep.zip.")  # --set sweep.grid.damping.K=[0, 1] adds an axis
 
 
 def split_path(path: str) -> tuple[str, int | None]:
@@ -248,7 +249,10 @@ def parse_override(text: str) -> tuple[str, Any]:
     path, sep, value = text.partition("=")
     if not sep or not path:
         raise ConfigError(f"--set {text!r}: expected PATH=VALUE")
-    if path not in SET_ONLY_PATHS:
+    group = next((g for g in SWEEP_GROUPS if path.startswith(g)), None)
+    if group is not None:
+        split_path(path.removeprefix(group))
+    elif path not in SET_ONLY_PATHS:
         split_path(path)
     try:
         return path, yaml.safe_load(value)
@@ -261,6 +265,13 @@ def with_value(config: Config, raw: Mapping, path: str, value: Any, source: str)
     raw = copy.deepcopy(dict(raw))
     if path in SET_ONLY_PATHS:
         raw[path] = value
+        return raw
+    group = next((g for g in SWEEP_GROUPS if path.startswith(g)), None)
+    if group is not None:
+        sweep = raw.setdefault("sweep", {})
+        if not isinstance(sweep, dict) or not isinstance(sweep.get(group[6:-1], {}), dict):
+            raise ConfigError(f"{source}: sweep: must be a mapping of grid and zip axes")
+        sweep.setdefault(group[6:-1], {})[path.removeprefix(group)] = value
         return raw
     base, component = split_path(path)
     section, field = base.split(".")

@@ -94,7 +94,7 @@ def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel = simulate_m
     start = time.perf_counter()
     try:
         kernel(params, metrics, codes)
-        status[:] = [STATUS_NAMES[c] for c in codes]
+        status[:] = [STATUS_NAMES[int(c)] for c in codes]
     except Exception:  # find the cases that raise, one by one
         for i in range(n):
             try:
@@ -285,13 +285,35 @@ def _now() -> str:
 
 
 def _execute(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.DataFrame]:
-    """Yield finished chunks' frames in order of completion."""
-    if not chunks:
-        return
-    if len(chunks) == 1 and backend == "loky" or jobs == 1 and backend == "loky":
-        for ids in chunks:  # in-process: no worker start-up for a small sweep
+    """Yield finished chunks' frames in order of completion, retrying lost workers.
+
+    A chunk whose worker process dies is retried once; chunks still unfinished after a
+    second loss run one at a time, and a chunk that kills its worker alone is recorded as
+    'error' (the loss cannot be pinned on a chunk while several share the pool).
+    """
+    pending = {int(ids[0]): ids for ids in chunks}
+    in_process = backend == "loky" and (jobs == 1 or len(chunks) == 1)
+    if in_process:  # no worker start-up for a small sweep; nothing to retry
+        for ids in chunks:
             yield run_chunk(space, ids, kernel)
         return
+    for _ in range(2):
+        try:
+            for frame in _parallel(space, list(pending.values()), jobs, backend, scheduler, kernel):
+                pending.pop(int(frame["case_id"].iloc[0]))
+                yield frame
+            return
+        except _worker_lost() as error:
+            lost = error
+    for ids in list(pending.values()):
+        try:
+            yield from _parallel(space, [ids], max(jobs, 2), backend, scheduler, kernel)
+        except _worker_lost() as error:
+            lost = error
+            yield error_frame(space, ids, f"worker process died twice: {lost}")
+
+
+def _parallel(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.DataFrame]:
     import joblib
 
     tasks = (joblib.delayed(run_chunk)(space, ids, kernel) for ids in chunks)
@@ -300,6 +322,28 @@ def _execute(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.Dat
             yield from joblib.Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
         return
     yield from joblib.Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
+
+
+def _worker_lost() -> tuple[type[BaseException], ...]:
+    from concurrent.futures.process import BrokenProcessPool
+
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+    lost: tuple[type[BaseException], ...] = (TerminatedWorkerError, BrokenProcessPool)
+    with contextlib.suppress(ImportError):
+        from distributed import KilledWorker
+
+        lost += (KilledWorker,)
+    return lost
+
+
+def error_frame(space: CaseSpace, case_id: np.ndarray, message: str) -> pd.DataFrame:
+    """Rows for cases that could not be computed: status 'error', metrics NaN."""
+    table = space.cases(case_id)
+    n = len(table)
+    metrics = np.full((n, layout.N_METRICS), np.nan)
+    status = np.full(n, "error", dtype=object)
+    return result_frame(space, table, params_of(table), metrics, status, np.full(n, message, dtype=object), np.nan)
 
 
 @contextlib.contextmanager
