@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: install test lint paper smoke bench clean
+.PHONY: install test lint paper smoke bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,5 +29,8 @@ smoke: install
 bench: install
 	$(BIN)/python bench/bench.py
 
-clean:
+clean-cache:
+	find impulse_sweep -name '*.nbi' -delete -o -name '*.nbc' -delete
+
+clean: clean-cache
 	rm -rf $(VENV) results/*/ .pytest_cache
