@@ -1,8 +1,8 @@
 """impulse-sweep: the parametric study of impulse-based joint control (C. Yang), one command.
 
-    >>> from impulse_sweep import load_space, run, simulate_case
-    >>> space = load_space("configs/paper.yaml")
-    >>> run(space, "results/paper")
+>>> from impulse_sweep import load_space, run, simulate_case
+>>> space = load_space("configs/paper.yaml")
+>>> run(space, "results/paper")
 """
 
 from .api import load_space

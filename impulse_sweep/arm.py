@@ -33,9 +33,9 @@ class Arm:
         for name in ("length", "mass", "inertia"):
             if min(getattr(self, name)) <= 0.0:
                 raise ValueError(f"arm.{name}: every value must be > 0, got {getattr(self, name)}")
-        for j, (r, l) in enumerate(zip(self.centroid, self.length, strict=True), start=1):
-            if not 0.0 <= r <= l:
-                raise ValueError(f"arm.centroid{j}: must lie on its link, 0 <= {r} <= {l}")
+        for j, (r, link) in enumerate(zip(self.centroid, self.length, strict=True), start=1):
+            if not 0.0 <= r <= link:
+                raise ValueError(f"arm.centroid{j}: must lie on its link, 0 <= {r} <= {link}")
         if not (np.isfinite(self.gravity) and self.gravity >= 0.0):
             raise ValueError(f"arm.gravity: must be a finite number >= 0, got {self.gravity}")
         object.__setattr__(self, "gravity", float(self.gravity))

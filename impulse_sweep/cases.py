@@ -52,6 +52,8 @@ _SCALAR_COLUMNS = {
     "payload.known": "payload_known",
     "disturbance.time": "disturbance_time",
 }
+
+
 def columns_of(path: str) -> tuple[str, ...]:
     """The flat columns a schema path sets: 'damping.K' -> K1..K3, 'damping.K3' -> K3."""
     base, component = cfg.split_path(path)
@@ -97,7 +99,9 @@ def flatten(config: Config) -> dict[str, Any]:
             flat[columns[0]] = np.nan if value is None else value
         else:
             value = value if value is not None else [None] * len(columns)
-            flat.update({c: np.nan if v is None else v for c, v in zip(columns, value, strict=True)})
+            flat.update(
+                {c: np.nan if v is None else v for c, v in zip(columns, value, strict=True)}
+            )
     return flat
 
 
@@ -154,7 +158,9 @@ class CaseSpace:
         self.source = source
         self.base = flatten(config)
         grid = config.sweep.grid
-        self.axes = [_axis(config, raw, source, "grid", {path: spec}) for path, spec in grid.items()]
+        self.axes = [
+            _axis(config, raw, source, "grid", {path: spec}) for path, spec in grid.items()
+        ]
         if config.sweep.zip:
             self.axes.append(_axis(config, raw, source, "zip", config.sweep.zip))
         self.swept = [p for axis in self.axes for p in axis.paths]
@@ -312,9 +318,7 @@ _PATH_FIELDS = (
 def _which(table: pd.DataFrame, space: CaseSpace, row: int) -> str:
     if not space.swept:
         return ""
-    values = ", ".join(
-        f"{p}={table[label_column(p)].iloc[row]!r}" for p in space.swept
-    )
+    values = ", ".join(f"{p}={table[label_column(p)].iloc[row]!r}" for p in space.swept)
     return f" (case {int(table['case_id'].iloc[row])}: {values})"
 
 

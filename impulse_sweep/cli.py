@@ -23,6 +23,7 @@ from .runner import RunError
 
 app = typer.Typer(
     no_args_is_help=True,
+    rich_markup_mode=None,  # help texts hold literal [brackets]
     pretty_exceptions_enable=False,
     add_completion=False,
     help="Parametric sweeps of impulse-based joint control for a planar 3R arm (C. Yang).",
@@ -32,7 +33,9 @@ _state = {"debug": False}
 ConfigPath = Annotated[Path, typer.Argument(help="A YAML sweep config, e.g. configs/paper.yaml.")]
 SetOption = Annotated[
     list[str] | None,
-    typer.Option("--set", metavar="PATH=VALUE", help="Override a config field (YAML value); repeatable."),
+    typer.Option(
+        "--set", metavar="PATH=VALUE", help="Override a config field (YAML value); repeatable."
+    ),
 ]
 MaxCases = Annotated[int, typer.Option(help="Refuse sweeps larger than this.", min=1)]
 
@@ -72,13 +75,26 @@ def validate(config: ConfigPath, set_: SetOption = None, max_cases: MaxCases = M
 @handles_errors
 def run(
     config: ConfigPath,
-    out: Annotated[Path | None, typer.Option(help="Results directory [default: results/<name>].")] = None,
-    jobs: Annotated[int | None, typer.Option("--jobs", "-j", min=1, help="Worker processes [default: all cores].")] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Results directory [default: results/<name>].")
+    ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option("--jobs", "-j", min=1, help="Worker processes [default: all cores]."),
+    ] = None,
     backend: Annotated[str, typer.Option(help="loky (this machine) or dask (a cluster).")] = "loky",
-    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786.")] = None,
-    chunk_size: Annotated[int | None, typer.Option(min=1, help="Cases per task [default: automatic].")] = None,
-    dry_run: Annotated[bool, typer.Option(help="Print the case count and the first cases; write nothing.")] = False,
-    overwrite: Annotated[bool, typer.Option(help="Replace results of another config in --out.")] = False,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786.")
+    ] = None,
+    chunk_size: Annotated[
+        int | None, typer.Option(min=1, help="Cases per task [default: automatic].")
+    ] = None,
+    dry_run: Annotated[
+        bool, typer.Option(help="Print the case count and the first cases; write nothing.")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option(help="Replace results of another config in --out.")
+    ] = False,
     set_: SetOption = None,
     max_cases: MaxCases = MAX_CASES,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress output.")] = False,
@@ -104,13 +120,18 @@ def run(
                 chunk_size=chunk_size, overwrite=overwrite, progress=progress, command=command,
             )  # fmt: skip
         except KeyboardInterrupt:
-            typer.echo(f"\ninterrupted; finished chunks are kept. Resume with:\n  {command}", err=True)
+            typer.echo(
+                f"\ninterrupted; finished chunks are kept. Resume with:\n  {command}", err=True
+            )
             raise typer.Exit(code=130) from None
     if not quiet:
         counts = ", ".join(f"{v} {k}" for k, v in summary.counts.items())
         resumed = summary.n_cases - summary.computed
         note = f" ({resumed} resumed)" if resumed else ""
-        typer.echo(f"{summary.out_dir / 'cases.parquet'}: {summary.n_cases} cases{note}: {counts}", err=True)
+        typer.echo(
+            f"{summary.out_dir / 'cases.parquet'}: {summary.n_cases} cases{note}: {counts}",
+            err=True,
+        )
     if summary.errored:
         raise typer.Exit(code=1)
 
@@ -135,7 +156,11 @@ class _progress:
             return None
         if sys.stderr.isatty():
             from rich.progress import (
-                BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn, TextColumn,
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TaskProgressColumn,
+                TextColumn,
                 TimeRemainingColumn,
             )  # fmt: skip
 
@@ -154,7 +179,9 @@ class _progress:
             self.bar.update(self.task, completed=done, total=total, rate=rate)
         elif done == total or time.monotonic() - self.last > 2.0:
             self.last = time.monotonic()
-            typer.echo(f"[run] {done}/{total} cases ({100 * done / max(total, 1):.0f}%), {rate}", err=True)
+            typer.echo(
+                f"[run] {done}/{total} cases ({100 * done / max(total, 1):.0f}%), {rate}", err=True
+            )
 
     def __exit__(self, *exc):
         if self.bar is not None:
@@ -168,15 +195,19 @@ def simulate(
     config: ConfigPath,
     case: Annotated[int, typer.Option(help="Case number of the sweep [default: 0].")] = 0,
     set_: SetOption = None,
-    out: Annotated[Path | None, typer.Option(help="Write the trajectory to this Parquet file.")] = None,
-    json_: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
+    out: Annotated[
+        Path | None, typer.Option(help="Write the trajectory to this Parquet file.")
+    ] = None,
+    json_: Annotated[
+        bool, typer.Option("--json", help="Print the metrics as one JSON object.")
+    ] = False,
 ) -> None:
     """Run one case and print its metrics (and write its trajectory with --out)."""
+    from .api import load_case
     from .runner import write_parquet
     from .simulate import simulate_case
 
-    space = load_space(config, set_ or [])
-    result = simulate_case(space, case)
+    result = simulate_case(load_case(config, case, set_ or []))
     if out is not None:
         try:
             write_parquet(result.trajectory, out)
@@ -188,6 +219,87 @@ def simulate(
     typer.echo(f"case {case} of {config}: {result.status}")
     for name, value in result.metrics.items():
         typer.echo(f"  {name:<22} {value:.6g}")
+
+
+# --- Figures and tables (impulse_sweep.figures) ----------------------------------------------
+ResultsDir = Annotated[Path, typer.Argument(help="A results directory of `impulse-sweep run`.")]
+WhereOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--where",
+        metavar="COL=VALUE",
+        help="Keep cases where a column (or config path) equals VALUE (YAML; floats by "
+        "np.isclose); repeatable.",
+    ),
+]
+FigureOut = Annotated[Path | None, typer.Option("--out", help="Figure file: .png, .svg or .pdf.")]
+XAxis = Annotated[str | None, typer.Option("--x", help="Column or config path; default damping.K")]
+YAxis = Annotated[
+    str | None, typer.Option("--y", help="Column or config path; default the sampling time.")
+]
+
+
+@app.command()
+@handles_errors
+def contour(
+    results_dir: ResultsDir,
+    metric: Annotated[
+        str | None, typer.Option(help="A numeric column (default: correction_impulse1..3).")
+    ] = None,
+    x: XAxis = None,
+    y: YAxis = None,
+    where: WhereOption = None,
+    per_joint: Annotated[bool, typer.Option(help="One file per joint, not 3 panels.")] = False,
+    out: FigureOut = None,
+) -> None:
+    """Contours of a metric over K and sampling time (Figs. 13-15) into RESULTS_DIR/figures/."""
+    from .figures import write_contours
+
+    where = where or []
+    for path in write_contours(results_dir, metric=metric, x=x, y=y, where=where,
+                               per_joint=per_joint, out=out):  # fmt: skip
+        typer.echo(path)
+
+
+@app.command()
+@handles_errors
+def table(
+    results_dir: ResultsDir,
+    where: WhereOption = None,
+    all_: Annotated[bool, typer.Option("--all", help="Every case (or --where match).")] = False,
+    format_: Annotated[str, typer.Option("--format", help="md, csv or latex.")] = "md",
+    out: Annotated[Path | None, typer.Option(help="Also write the table here.")] = None,
+) -> None:
+    """The paper's Table 2: peak errors, correction impulse and its ratio to the total."""
+    from .figures import make_table
+
+    text, notes = make_table(results_dir, fmt=format_, where=where or [], all_rows=all_, out=out)
+    for note in notes:
+        typer.echo(f"note: {note}", err=True)
+    typer.echo(text, nl=False)
+
+
+@app.command()
+@handles_errors
+def plot(
+    source: Annotated[Path, typer.Argument(help="A config, or a trajectory of simulate --out.")],
+    case: Annotated[int | None, typer.Option(help="Case of the sweep (default: 0).")] = None,
+    set_: SetOption = None,
+    what: Annotated[
+        str, typer.Option(help="joint3, x, y, phi, error, error_x, error_y or error_phi.")
+    ] = "x",
+    compare: Annotated[
+        list[str] | None,
+        typer.Option(metavar="PATH=VALUE", help="Overlay the case with this --set; repeatable."),
+    ] = None,
+    out: FigureOut = None,
+) -> None:
+    """Trajectory of one case against time, with overlays (Figs. 2-12)."""
+    from .figures import write_trajectory_plot
+
+    path = write_trajectory_plot(source, what=what, case=case, sets=set_ or [],
+                                 compare=compare or [], out=out)  # fmt: skip
+    typer.echo(path)
 
 
 if __name__ == "__main__":

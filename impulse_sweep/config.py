@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -34,7 +34,9 @@ class ConfigError(ValueError):
 
 def _broadcast(n: int):
     def broadcast(value: Any) -> Any:
-        return [value] * n if isinstance(value, int | float) and not isinstance(value, bool) else value
+        return (
+            [value] * n if isinstance(value, int | float) and not isinstance(value, bool) else value
+        )
 
     return BeforeValidator(broadcast)
 
@@ -46,9 +48,7 @@ Vec3 = Annotated[list[Real], Field(min_length=3, max_length=3), _broadcast(3)]
 PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3), _broadcast(3)]
 NonNegativeVec3 = Annotated[list[NonNegative], Field(min_length=3, max_length=3), _broadcast(3)]
 # Damping per joint: a value, or null where the other of K / C is given for that joint.
-DampingVec3 = Annotated[
-    list[NonNegative | None], Field(min_length=3, max_length=3), _broadcast(3)
-]
+DampingVec3 = Annotated[list[NonNegative | None], Field(min_length=3, max_length=3), _broadcast(3)]
 
 
 class Section(BaseModel):
@@ -64,9 +64,9 @@ class ArmSpec(Section):
 
     @model_validator(mode="after")
     def _centroid_on_link(self) -> ArmSpec:
-        for j, (r, l) in enumerate(zip(self.centroid, self.length, strict=True), start=1):
-            if r > l:
-                raise ValueError(f"centroid{j} = {r} lies beyond its link (length{j} = {l})")
+        for j, (r, link) in enumerate(zip(self.centroid, self.length, strict=True), start=1):
+            if r > link:
+                raise ValueError(f"centroid{j} = {r} lies beyond its link (length{j} = {link})")
         return self
 
 
@@ -307,11 +307,36 @@ def load(path: Path, overrides: list[str] = ()) -> tuple[Config, dict]:
     source = str(path)
     raw = read_yaml(Path(path))
     config = validate(raw, source)
-    for text in overrides:
-        key, value = parse_override(text)
-        raw = with_value(config, raw, key, value, source)
-        config = validate(raw, f"{source} (after --set {text})")
+    settings = [(*parse_override(text), f"--set {text}") for text in overrides]
+    config, raw = apply(config, raw, settings, source)
+    for key, _, _ in settings:
+        _refuse_swept(config, key, source)
     return config, raw
+
+
+def apply(
+    config: Config, raw: Mapping, settings: Iterable[tuple[str, Any, str]], source: str
+) -> tuple[Config, dict]:
+    """Set (path, value, label) in turn, validating after each; the label names it in errors."""
+    for path, value, label in settings:
+        raw = with_value(config, raw, path, value, source)
+        config = validate(raw, f"{source} (after {label})")
+    return config, dict(raw)
+
+
+def _refuse_swept(config: Config, path: str, source: str) -> None:
+    """A --set on a path the sweep also sets would be silently overridden: refuse it."""
+    if path in SET_ONLY_PATHS or path.startswith(SWEEP_GROUPS):
+        return
+    base = split_path(path)[0]
+    for group in ("grid", "zip"):
+        for axis in getattr(config.sweep, group):
+            if split_path(axis)[0] == base:
+                raise ConfigError(
+                    f"{source}: --set {path}: sweep.{group}.{axis} sets it in every case; "
+                    f"set the axis instead (--set sweep.{group}.{axis}=[...]) "
+                    "or drop the sweep (--set 'sweep={}')"
+                )
 
 
 def axis_values(spec: Any, where: str) -> list:

@@ -82,7 +82,9 @@ def default_chunk_size(n_cases: int, jobs: int) -> int:
     return int(min(4096, max(256, math.ceil(n_cases / (4 * jobs)))))
 
 
-def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel = simulate_many) -> pd.DataFrame:
+def run_chunk(
+    space: CaseSpace, case_id: np.ndarray, kernel: Kernel = simulate_many
+) -> pd.DataFrame:
     """Simulate the given cases; a case whose kernel raises is recorded as status 'error'."""
     table = space.cases(case_id)
     params = params_of(table)
@@ -164,7 +166,9 @@ def locked(out_dir: Path) -> Iterator[None]:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise RunError(f"{out_dir}: another run is writing here (locked); wait for it") from None
+            raise RunError(
+                f"{out_dir}: another run is writing here (locked); wait for it"
+            ) from None
         yield
 
 
@@ -253,7 +257,10 @@ def run(
                 "jobs": jobs,
             }
         )
-        write_text(out_dir / CONFIG_FILE, yaml.safe_dump(space.config.model_dump(mode="json"), sort_keys=False))
+        write_text(
+            out_dir / CONFIG_FILE,
+            yaml.safe_dump(space.config.model_dump(mode="json"), sort_keys=False),
+        )
         write_text(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
 
         done = finished_cases(out_dir)
@@ -268,13 +275,20 @@ def run(
             try:
                 write_parquet(frame, parts / f"part-{first:010d}-{last:010d}.parquet")
             except OSError as error:
-                raise RunError(f"{parts}: cannot write results ({error}); finished chunks are kept") from None
+                raise RunError(
+                    f"{parts}: cannot write results ({error}); finished chunks are kept"
+                ) from None
             count += len(frame)
             report(count, space.n_cases)
 
         counts = merge(out_dir)
         manifest.update(
-            {"status": "complete", "finished": _now(), "counts": counts, "seconds": time.time() - started}
+            {
+                "status": "complete",
+                "finished": _now(),
+                "counts": counts,
+                "seconds": time.time() - started,
+            }
         )
         write_text(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
     return RunSummary(out_dir, space.n_cases, len(todo), counts, time.time() - started)
@@ -343,7 +357,9 @@ def error_frame(space: CaseSpace, case_id: np.ndarray, message: str) -> pd.DataF
     n = len(table)
     metrics = np.full((n, layout.N_METRICS), np.nan)
     status = np.full(n, "error", dtype=object)
-    return result_frame(space, table, params_of(table), metrics, status, np.full(n, message, dtype=object), np.nan)
+    return result_frame(
+        space, table, params_of(table), metrics, status, np.full(n, message, dtype=object), np.nan
+    )
 
 
 @contextlib.contextmanager
@@ -351,7 +367,9 @@ def _dask_client(scheduler: str | None, jobs: int) -> Iterator[None]:
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise RunError("--backend dask needs the dask extra: pip install 'impulse-sweep[dask]'") from None
+        raise RunError(
+            "--backend dask needs the dask extra: pip install 'impulse-sweep[dask]'"
+        ) from None
     if scheduler:
         try:
             client = Client(scheduler, timeout="10s")
@@ -360,7 +378,10 @@ def _dask_client(scheduler: str | None, jobs: int) -> Iterator[None]:
         with client:
             yield
         return
-    with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True) as cluster, Client(cluster):
+    with (
+        LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True) as cluster,
+        Client(cluster),
+    ):
         yield
 
 
@@ -376,7 +397,9 @@ def merge(out_dir: Path) -> dict[str, int]:
         ids = table["case_id"].to_numpy()
         if len(np.unique(ids)) != len(ids):
             raise RunError(f"{out_dir}: duplicate case_id in parts; rerun with --overwrite")
-        _atomic_write(out_dir / CASES_FILE, lambda tmp: pq.write_table(table, tmp, row_group_size=65536))
+        _atomic_write(
+            out_dir / CASES_FILE, lambda tmp: pq.write_table(table, tmp, row_group_size=65536)
+        )
     shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
     status = table["status"].to_pylist() if table is not None else []
     return {name: status.count(name) for name in ("ok", "diverged", "error")}

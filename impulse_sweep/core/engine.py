@@ -61,15 +61,36 @@ def rk4_step(k, state, h, tau1, tau2, tau3, c1, c2, c3, fx, fy):
         k, q1, q2, q3, w1, w2, w3, tau1 - c1 * w1, tau2 - c2 * w2, tau3 - c3 * w3, fx, fy
     )
     hh = 0.5 * h
-    p1, p2, p3, v1, v2, v3 = q1 + hh * w1, q2 + hh * w2, q3 + hh * w3, w1 + hh * a1, w2 + hh * a2, w3 + hh * a3  # noqa: E501
+    p1, p2, p3, v1, v2, v3 = (
+        q1 + hh * w1,
+        q2 + hh * w2,
+        q3 + hh * w3,
+        w1 + hh * a1,
+        w2 + hh * a2,
+        w3 + hh * a3,
+    )  # noqa: E501
     b1, b2, b3 = joint_accelerations(
         k, p1, p2, p3, v1, v2, v3, tau1 - c1 * v1, tau2 - c2 * v2, tau3 - c3 * v3, fx, fy
     )
-    r1, r2, r3, u1, u2, u3 = q1 + hh * v1, q2 + hh * v2, q3 + hh * v3, w1 + hh * b1, w2 + hh * b2, w3 + hh * b3  # noqa: E501
+    r1, r2, r3, u1, u2, u3 = (
+        q1 + hh * v1,
+        q2 + hh * v2,
+        q3 + hh * v3,
+        w1 + hh * b1,
+        w2 + hh * b2,
+        w3 + hh * b3,
+    )  # noqa: E501
     e1, e2, e3 = joint_accelerations(
         k, r1, r2, r3, u1, u2, u3, tau1 - c1 * u1, tau2 - c2 * u2, tau3 - c3 * u3, fx, fy
     )
-    s1, s2, s3, z1, z2, z3 = q1 + h * u1, q2 + h * u2, q3 + h * u3, w1 + h * e1, w2 + h * e2, w3 + h * e3  # noqa: E501
+    s1, s2, s3, z1, z2, z3 = (
+        q1 + h * u1,
+        q2 + h * u2,
+        q3 + h * u3,
+        w1 + h * e1,
+        w2 + h * e2,
+        w3 + h * e3,
+    )  # noqa: E501
     f1, f2, f3 = joint_accelerations(
         k, s1, s2, s3, z1, z2, z3, tau1 - c1 * z1, tau2 - c2 * z2, tau3 - c3 * z3, fx, fy
     )

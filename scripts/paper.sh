@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Regenerate the paper's Table 2 and Figs. 2-15 (C. Yang, impulsive torques at the joint)
+# into results/paper/: the 60-case sweep of configs/paper.yaml, its contours and table, and
+# one trajectory figure per caption, each the caption's case of configs/paper.yaml pinned with
+# --set (the sweep's case 0, K = 0 and Ts = 0.005 s, overridden) and, where a caption contrasts
+# two settings, the other one overlaid with --compare.
+#
+# Usage: scripts/paper.sh            (from anywhere; uses .venv/bin/impulse-sweep if present,
+#        IMPULSE_SWEEP=... scripts/paper.sh    else impulse-sweep on PATH)
+set -euo pipefail
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+if [[ -z "${IMPULSE_SWEEP:-}" ]]; then
+    if [[ -x .venv/bin/impulse-sweep ]]; then IMPULSE_SWEEP=.venv/bin/impulse-sweep
+    else IMPULSE_SWEEP=impulse-sweep; fi
+fi
+cli() { "$IMPULSE_SWEEP" "$@"; }
+
+CONFIG=configs/paper.yaml
+OUT=results/paper
+FIG=$OUT/figures
+mkdir -p "$FIG"
+
+# The sweep: K = 0 .. 1.9 (20 values) x Ts = 0.005, 0.01, 0.02 s. --overwrite so that a
+# changed configs/paper.yaml replaces old results instead of being refused.
+cli run "$CONFIG" --out "$OUT" --overwrite
+
+# Figs. 13-15: correction impulse per joint over K and Ts; all three panels, then one per joint.
+cli contour "$OUT" --out "$FIG/fig13-15_contour_joints.png"
+for j in 1 2 3; do
+    cli contour "$OUT" --metric "correction_impulse$j" \
+        --out "$FIG/fig$((12 + j))_contour_joint$j.png"
+done
+
+# Table 2: K = 0, 0.1, 0.9, 1.9 at Ts = 0.005 s; and every case as CSV.
+cli table "$OUT" --format md --out "$OUT/table2.md"
+cli table "$OUT" --all --format csv --out "$OUT/table_all.csv" > /dev/null
+
+plot() { cli plot "$CONFIG" "$@"; }
+TS=simulation.sampling_time
+
+# Figs. 2-3: joint-3 angle, K = 0, then K3 = 3.9 (K1 = K2 = 0) against K3 = 0; Ts = 0.005 s.
+plot --what joint3 --set damping.K=0 --set $TS=0.005 --out "$FIG/fig02_joint3_K0.png"
+plot --what joint3 --set damping.K=0 --set damping.K3=3.9 --set $TS=0.005 \
+    --compare damping.K3=0 --out "$FIG/fig03_joint3_K3-3.9.png"
+
+# Figs. 4-5: tip x with the same C_i on every joint, C = 0, then C = 1.9 against C = 0
+# (K is set to null so that C, not K, gives the damping).
+plot --what x --set damping.K=null --set damping.C=0 --set $TS=0.005 \
+    --out "$FIG/fig04_x_C0.png"
+plot --what x --set damping.K=null --set damping.C=1.9 --set $TS=0.005 \
+    --compare damping.C=0 --out "$FIG/fig05_x_C1.9.png"
+
+# Figs. 6-8: x, y and orientation error, payload (20 N) against no payload, K = 1.9.
+n=6
+for what in error_x error_y error_phi; do
+    plot --what $what --set damping.K=1.9 --set $TS=0.005 --compare payload.force=0 \
+        --out "$FIG/fig0${n}_${what}_payload.png"
+    n=$((n + 1))
+done
+
+# Figs. 9-12: tip x at Ts = 0.02 s, then 0.005 s against 0.02 s; K = 0.1 (9-10), 1.9 (11-12).
+n=9
+for K in 0.1 1.9; do
+    plot --what x --set damping.K=$K --set $TS=0.02 \
+        --out "$FIG/$(printf 'fig%02d' $n)_x_K${K}_Ts0.02.png"
+    plot --what x --set damping.K=$K --set $TS=0.005 --compare $TS=0.02 \
+        --out "$FIG/$(printf 'fig%02d' $((n + 1)))_x_K${K}_Ts0.005.png"
+    n=$((n + 2))
+done
+
+echo "Table 2: $OUT/table2.md; figures: $FIG/" >&2
