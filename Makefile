@@ -21,7 +21,7 @@ test: install lint
 	$(BIN)/python -m pytest -q
 
 paper: install
-	$(BIN)/impulse-sweep run configs/paper.yaml
+	IMPULSE_SWEEP=$(BIN)/impulse-sweep bash scripts/paper.sh
 
 smoke: install
 	$(BIN)/impulse-sweep run configs/smoke.yaml --out results/smoke

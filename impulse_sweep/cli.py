@@ -302,5 +302,28 @@ def plot(
     typer.echo(path)
 
 
+@app.command()
+@handles_errors
+def compare(
+    results_dir: ResultsDir,
+    top: Annotated[int, typer.Option(min=1, help="How many variants to print.")] = 10,
+    format_: Annotated[str, typer.Option("--format", help="md, csv or latex.")] = "md",
+) -> None:
+    """Rank a sweep's variants by their distance to the paper's Table 2 (closest first)."""
+    from .figures import format_table, load_results
+    from .paper import rank_variants
+
+    ranked = rank_variants(load_results(results_dir)).head(top)
+    typer.echo(
+        format_table(
+            ranked.drop(columns="case_ids").assign(
+                cases=ranked["case_ids"].map(lambda ids: " ".join(map(str, ids)))
+            ),
+            format_,
+        ),
+        nl=False,
+    )
+
+
 if __name__ == "__main__":
     app()

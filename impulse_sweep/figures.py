@@ -44,10 +44,8 @@ from .api import load_case
 from .cases import columns_of, label_column
 from .config import ConfigError
 from .core.layout import METRIC_NAMES, TRAJECTORY_COLUMNS
+from .runner import CASES_FILE, CONFIG_FILE, MANIFEST_FILE
 
-CASES_FILE = "cases.parquet"  # the names runner.py writes
-MANIFEST_FILE = "manifest.json"
-CONFIG_FILE = "config.yaml"
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
 DPI = 150
 # np.isclose tolerances for matching float columns (--where, the paper's Table 2 rows).

@@ -52,6 +52,10 @@ PARAMETER_COLUMNS = (
     "sampling_time", "payload_force", "payload_known", "position_gain", "impulse_mode",
 )  # fmt: skip
 Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
+# With the default --jobs, a sweep estimated below IN_PROCESS_SECONDS of single-core work runs
+# in the calling process: starting workers (Python, Numba's cache) costs about that much.
+SECONDS_PER_STEP = 2e-7  # one RK4 step of one case, about 4 x 50 ns (docs/performance.md)
+IN_PROCESS_SECONDS = 2.0
 
 
 class RunError(RuntimeError):
@@ -82,10 +86,13 @@ def default_chunk_size(n_cases: int, jobs: int) -> int:
     return int(min(4096, max(256, math.ceil(n_cases / (4 * jobs)))))
 
 
-def run_chunk(
-    space: CaseSpace, case_id: np.ndarray, kernel: Kernel = simulate_many
-) -> pd.DataFrame:
-    """Simulate the given cases; a case whose kernel raises is recorded as status 'error'."""
+def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel | None = None) -> pd.DataFrame:
+    """Simulate the given cases; a case whose kernel raises is recorded as status 'error'.
+
+    kernel None is the engine's `simulate_many`, looked up here rather than passed, because a
+    pickled Numba dispatcher is rebuilt (and recompiled) in every worker that receives it.
+    """
+    kernel = kernel or simulate_many
     table = space.cases(case_id)
     params = params_of(table)
     n = len(table)
@@ -212,7 +219,7 @@ def run(
     overwrite: bool = False,
     progress: Callable[[int, int], None] | None = None,
     command: str | None = None,
-    kernel: Kernel = simulate_many,
+    kernel: Kernel | None = None,
 ) -> RunSummary:
     """Run every case of `space` into `out_dir`, resuming what an earlier run finished.
 
@@ -222,7 +229,8 @@ def run(
     backend : "loky" (this machine) or "dask" (a dask.distributed cluster, `scheduler` address,
         or a LocalCluster when None).
     progress : called as progress(done, total) as cases finish.
-    kernel : the block simulator, ``kernel(params, metrics, status)``; replaceable in tests.
+    kernel : the block simulator, ``kernel(params, metrics, status)``; None for the
+        engine's `simulate_many`; replaceable in tests (a module-level function).
     """
     out_dir = Path(out_dir)
     digest = config_hash(space)
@@ -233,6 +241,7 @@ def run(
         raise RunError(f"--out {out_dir}: cannot create the directory ({error})") from None
     if not os.access(out_dir, os.W_OK):
         raise RunError(f"--out {out_dir}: the directory is not writable")
+    auto_jobs = jobs is None
     jobs = jobs or os.cpu_count() or 1
     started = time.time()
     with locked(out_dir):
@@ -270,7 +279,9 @@ def run(
         report = progress or (lambda done, total: None)
         count = len(done)
         report(count, space.n_cases)
-        for frame in _execute(space, chunks, jobs, backend, scheduler, kernel):
+        small = auto_jobs and estimated_seconds(space, todo) < IN_PROCESS_SECONDS
+        in_process = backend == "loky" and (jobs == 1 or len(chunks) <= 1 or small)
+        for frame in _execute(space, chunks, jobs, backend, scheduler, kernel, in_process):
             first, last = int(frame["case_id"].iloc[0]), int(frame["case_id"].iloc[-1])
             try:
                 write_parquet(frame, parts / f"part-{first:010d}-{last:010d}.parquet")
@@ -298,7 +309,17 @@ def _now() -> str:
     return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
-def _execute(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.DataFrame]:
+def estimated_seconds(space: CaseSpace, case_id: np.ndarray) -> float:
+    """Single-core time of the cases, from RK4 steps at SECONDS_PER_STEP (a sample of 1000)."""
+    sample = case_id[:: max(1, len(case_id) // 1000)]
+    if len(sample) == 0:
+        return 0.0
+    params = params_of(space.cases(sample))
+    steps = params[:, layout.N_SAMPLES] * params[:, layout.N_SUB]
+    return float(steps.mean() * len(case_id) * SECONDS_PER_STEP)
+
+
+def _execute(space, chunks, jobs, backend, scheduler, kernel, in_process) -> Iterator[pd.DataFrame]:
     """Yield finished chunks' frames in order of completion, retrying lost workers.
 
     A chunk whose worker process dies is retried once; chunks still unfinished after a
@@ -306,7 +327,6 @@ def _execute(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.Dat
     'error' (the loss cannot be pinned on a chunk while several share the pool).
     """
     pending = {int(ids[0]): ids for ids in chunks}
-    in_process = backend == "loky" and (jobs == 1 or len(chunks) == 1)
     if in_process:  # no worker start-up for a small sweep; nothing to retry
         for ids in chunks:
             yield run_chunk(space, ids, kernel)

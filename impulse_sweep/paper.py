@@ -1,0 +1,70 @@
+"""The paper's published numbers, and how close a sweep's variants come to them.
+
+Table 2 of the paper (cases 1*-4*: K_i = 0, 0.1, 0.9, 1.9 at Ts = 0.005 s). A *variant* is one
+combination of the other swept values (payload known, impulse mode, rotor inertia, ...); its
+distance to the paper is the mean over Table 2's 20 numbers of |log10(ours / paper)|, so 0 is
+a perfect match and 0.3 means a factor of 2 on average, whatever the unit. Its trend score
+counts the columns that fall from K = 0 to K = 1.9, as all five do in the paper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .config import ConfigError
+from .figures import ATOL, PAPER_K, PAPER_SAMPLING_TIME, RTOL, TABLE2_COLUMNS, Results, _hashable
+
+# Table 2 of the paper, rows 1*-4*, columns as TABLE2_COLUMNS.
+PAPER_TABLE2 = pd.DataFrame(
+    {
+        "K": PAPER_K,
+        "peak_err_x": (0.00525, 0.00468, 0.00192, 0.00088),
+        "peak_err_y": (0.00030, 0.00029, 0.00027, 0.00025),
+        "peak_err_phi": (0.01297, 0.01173, 0.00633, 0.00508),
+        "correction_impulse": (133.0, 128.0, 95.0, 85.0),
+        "impulse_ratio": (0.072, 0.069, 0.052, 0.046),
+    }
+)
+METRICS = tuple(TABLE2_COLUMNS.values())
+# Swept columns that choose the Table 2 row rather than the variant.
+_ROW_COLUMNS = {"damping_K", "damping_K1", "damping_K2", "damping_K3"}
+_ROW_COLUMNS |= {"simulation_sampling_time", "damping_C", "damping_C1", "damping_C2", "damping_C3"}
+
+
+def rank_variants(results: Results) -> pd.DataFrame:
+    """Every variant of a sweep with its distance to Table 2 and trend score, closest first.
+
+    A variant lacking one of the paper's four cases, or with a case that is not ok, is left out.
+    """
+    cases = results.cases
+    variant = [c for c in results.swept_columns if c not in _ROW_COLUMNS]
+    K1 = cases["K1"].to_numpy(float)
+    uniform = np.isclose(K1, cases["K2"], rtol=RTOL, atol=ATOL) & np.isclose(
+        K1, cases["K3"], rtol=RTOL, atol=ATOL
+    )
+    at_ts = np.isclose(cases["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
+    table = cases[uniform & at_ts].copy()
+    keys = {c: _hashable(table[c]) for c in variant}
+    paper = PAPER_TABLE2[list(METRICS)].to_numpy()
+    rows = []
+    groups = table.groupby(list(keys.values()), sort=False) if variant else [((), table)]
+    for key, group in groups:
+        picked = [group[np.isclose(group["K1"], k, rtol=RTOL, atol=ATOL)] for k in PAPER_K]
+        if any(len(p) != 1 for p in picked):
+            continue
+        ours = pd.concat(picked)
+        if (ours["status"] != "ok").any():
+            continue
+        values = ours[list(METRICS)].to_numpy(float)
+        distance = float(np.mean(np.abs(np.log10(values / paper))))
+        trend = int(np.sum(values[-1] < values[0]))
+        key = key if isinstance(key, tuple) else (key,)
+        rows.append({**dict(zip(variant, key, strict=True)), "distance": distance,
+                     "trend": trend, "case_ids": ours["case_id"].tolist()})  # fmt: skip
+    if not rows:
+        raise ConfigError(
+            f"{results.path}: no variant has all four of Table 2's cases (K = 0, 0.1, 0.9, 1.9 "
+            f"with Ts = {PAPER_SAMPLING_TIME:g} s) ok; sweep damping.K over them"
+        )
+    return pd.DataFrame(rows).sort_values("distance", kind="stable").reset_index(drop=True)
