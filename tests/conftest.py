@@ -12,11 +12,11 @@ def _triple(lo: float, hi: float):
 
 @st.composite
 def random_arms(draw) -> Arm:
-    """Valid arms over a wide but physical range; centroids anywhere on their links, ends included."""
+    """Valid arms over a wide but physical range; centroids anywhere on their links."""
     length = draw(_triple(0.05, 2.0))
     fraction = draw(_triple(0.0, 1.0))
-    # f * l <= l holds exactly in floating point for 0 <= f <= 1 (rounding is monotonic).
-    centroid = tuple(f * l for f, l in zip(fraction, length, strict=True))
+    # f * n <= n holds exactly in floating point for 0 <= f <= 1 (rounding is monotonic).
+    centroid = tuple(f * n for f, n in zip(fraction, length, strict=True))
     return Arm(
         length=length,
         centroid=centroid,

@@ -1,0 +1,560 @@
+"""The jitted engine (issue 2, sections 3-6 and 8).
+
+Integrator checks on `rk4_step` (energy conservation, fourth-order convergence, damping
+dissipation), the case loop `simulate` against the plain-NumPy reference `tests/naive.py` on
+configs that together cover every option, divergence handling, `path_failure`, and the
+determinism contract of `simulate_many`.
+"""
+
+import functools
+import math
+
+import naive
+import numpy as np
+import pytest
+from conftest import arms, joint_angles, joint_rates
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+
+from impulse_sweep.core import engine
+from impulse_sweep.core import layout as L
+from impulse_sweep.core.dynamics import GRAV, arm_constants, energy
+
+PAPER_START = (1.0, -0.35, 0.0)
+PAPER_END = (0.3, 0.6, np.pi / 2)
+NO_TORQUE = (0.0, 0.0, 0.0)
+
+
+def constants(arm=naive.YANG3R):
+    return arm_constants(naive.make_row(arm=arm))
+
+
+def kinetic_constants(k):
+    """The same arm without gravity: energy() then returns the kinetic energy alone."""
+    k0 = k.copy()
+    k0[GRAV] = 0.0
+    return k0
+
+
+def integrate(k, state, h, n, tau=NO_TORQUE, damping=NO_TORQUE, force=(0.0, 0.0)):
+    """n RK4 steps of the plant; returns the (n + 1, 6) states."""
+    out = np.empty((n + 1, 6))
+    out[0] = state
+    for i in range(n):
+        state = engine.rk4_step(k, state, h, *tau, *damping, *force)
+        out[i + 1] = state
+    return out
+
+
+def energies(k, states):
+    return np.array([energy(k, *s) for s in states])
+
+
+# Initial states (q1, q2, q3, qd1, qd2, qd3): moving, released from rest, fast.
+INITIAL_STATES = [
+    (0.3, -1.0, 0.5, 1.0, -2.0, 3.0),
+    (1.5, 0.4, -2.0, 0.0, 0.0, 0.0),
+    (-0.5, 2.5, 1.0, 4.0, 0.5, -3.0),
+]
+
+
+# ---------------------------------------------------------------- energy
+
+
+@settings(deadline=None, max_examples=100)
+@given(q=joint_angles, qd=joint_rates, arm=arms)
+def test_energy_matches_reference_kinetic_plus_potential(q, qd, arm):
+    k = arm_constants(naive.make_row(arm=arm))
+    expected = naive.kinetic_energy(q, qd, arm) + naive.potential_energy(q, arm)
+    reach = sum(arm.length)
+    # Two exact formulas; the energy scale is kinetic (M ~ m reach^2, |qd|^2) plus potential
+    # (m g reach), and rounding is ~1e-15 of it: 1e-12 of the scale.
+    scale = sum(arm.mass) * (reach**2 * (qd @ qd) + arm.gravity * reach) + sum(arm.inertia)
+    assert_allclose(energy(k, *q, *qd), expected, rtol=1e-12, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("gravity", [9.81, 0.0], ids=["gravity", "no_gravity"])
+@pytest.mark.parametrize("state", INITIAL_STATES, ids=["moving", "from_rest", "fast"])
+def test_free_undamped_energy_is_conserved(gravity, state):
+    arm = naive.YANG3R._replace(gravity=gravity)
+    k = constants(arm)
+    states = integrate(k, state, 1e-3, 2000)  # 2 s at 1 ms, tau = C = F = 0
+    E = energies(k, states)
+    kinetic = energies(kinetic_constants(k), states)
+    if kinetic.max() == 0.0:  # at rest without gravity: nothing may move at all
+        assert np.array_equal(states, np.tile(state, (2001, 1)))
+        return
+    # Relative to the peak kinetic energy (the energy actually exchanged), which is stricter
+    # than relative to |E0| when E0 carries a large potential offset. Spec: < 1e-6.
+    drift = np.abs(E - E[0]).max() / kinetic.max()
+    assert drift < 1e-6
+    if abs(E[0]) > 0.1 * kinetic.max():
+        assert np.abs(E - E[0]).max() / abs(E[0]) < 1e-6
+    # The reference energy of the final state agrees: same 1e-6 relative drift bound.
+    q, qd = states[-1, :3], states[-1, 3:]
+    final = naive.kinetic_energy(q, qd, arm) + naive.potential_energy(q, arm)
+    assert abs(final - E[0]) / kinetic.max() < 1e-6
+
+
+# ---------------------------------------------------------------- RK4
+
+
+def test_rk4_step_matches_reference_step():
+    row = naive.make_row(
+        payload_force=20.0,
+        damping=(0.5, 0.3, 0.1),
+        disturbance_torque=(1.0, -2.0, 0.5),
+        disturbance_force=(5.0, -7.0),
+    )
+    k = arm_constants(row)
+    q, qd = np.array([0.3, -1.0, 0.5]), np.array([1.0, -2.0, 3.0])
+    tau = np.array([30.0, -10.0, 4.0])
+    for disturbed in (False, True):
+        fx, fy, t = 0.0, -20.0, tau.copy()
+        if disturbed:
+            fx, fy, t = fx + 5.0, fy - 7.0, t + np.array([1.0, -2.0, 0.5])
+        got = engine.rk4_step(k, (*q, *qd), 1e-3, *t, 0.5, 0.3, 0.1, fx, fy)
+        q_ref, qd_ref = naive.rk4_step(row, q, qd, 1e-3, tau, disturbed)
+        # One step of the same scheme on two exact right-hand sides: rounding, 1e-12 relative
+        # (rates ~ 3 rad/s set the atol scale).
+        assert_allclose(got, np.concatenate([q_ref, qd_ref]), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("state", [INITIAL_STATES[0], INITIAL_STATES[2]], ids=["moving", "fast"])
+def test_rk4_is_fourth_order(state):
+    """Error vs a fine-step solution falls ~16x per halving of the step (all forcing terms on)."""
+    k = constants()
+    forcing = dict(tau=(20.0, -8.0, 1.5), damping=(0.3, 0.2, 0.1), force=(5.0, -10.0))
+    T = 0.5
+
+    def final_state(h):
+        return integrate(k, state, h, round(T / h), **forcing)[-1]
+
+    reference = final_state(0.00125 / 16)  # error ~16^-4 of the finest step's: negligible
+    steps = [0.005, 0.0025, 0.00125]
+    errors = [np.abs(final_state(h) - reference).max() for h in steps]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all((orders > 3.7) & (orders < 4.3)), (errors, orders)
+    assert errors[-1] > 1e-12  # still above rounding, so the orders are truncation's
+
+
+@pytest.mark.parametrize("gravity", [9.81, 0.0], ids=["gravity", "no_gravity"])
+@pytest.mark.parametrize(
+    "damping", [(0.5, 0.3, 0.1), (0.0, 0.0, 0.2), (1.9, 1.14, 0.19)], ids=["all", "joint3", "K1.9"]
+)
+@pytest.mark.parametrize("state", [INITIAL_STATES[0], INITIAL_STATES[2]], ids=["moving", "fast"])
+def test_damping_dissipates_energy(gravity, damping, state):
+    k = constants(naive.YANG3R._replace(gravity=gravity))
+    h = 1e-3
+    states = integrate(k, state, h, 2000, damping=damping)
+    E = energies(k, states)
+    scale = energies(kinetic_constants(k), states).max()
+    # Non-increasing step to step. The undamped runs show RK4's own per-step energy error at
+    # <= 1e-10 of the peak kinetic energy; where the damped joints momentarily stop, that error
+    # is all that is left, so allow 1e-9 of the scale.
+    assert np.diff(E).max() <= 1e-9 * scale
+    # Power balance: E(T) - E(0) = -int qd^T C qd dt (trapezoid rule, O(h^2) ~ 1e-6 relative).
+    qd = states[:, 3:]
+    dissipated = np.trapezoid(qd**2 @ np.asarray(damping), dx=h)
+    assert dissipated > 1e-3 * scale
+    assert_allclose(E[-1] - E[0], -dissipated, rtol=1e-4, atol=0)
+
+
+# ---------------------------------------------------------------- engine vs reference
+
+
+def case(t_end=None, max_step=1e-3, disturbance_time=None, sampling_time=0.005, duration=2.0, **kw):
+    """A parameter row the way section 5 defines the derived integers.
+
+    N = t_end / Ts (whole), n_sub = ceil(Ts / max_step - 1e-9), and the disturbance acts from
+    the first substep boundary at or after its time.
+    """
+    t_end = duration if t_end is None else t_end
+    n_samples = round(t_end / sampling_time)
+    assert abs(n_samples * sampling_time - t_end) <= 1e-9 * t_end
+    n_sub = math.ceil(sampling_time / max_step - 1e-9)
+    step = None
+    if disturbance_time is not None:
+        step = math.ceil(disturbance_time / (sampling_time / n_sub) - 1e-9)
+    return naive.make_row(
+        duration=duration,
+        sampling_time=sampling_time,
+        n_samples=n_samples,
+        n_sub=n_sub,
+        disturbance_step=step,
+        **kw,
+    )
+
+
+LINK_INERTIA = np.array(naive.YANG3R.inertia)
+CASES = {
+    # The paper's Table 1 case: quintic, elbow up, W = 20 N unknown, Ts = 5 ms, instant.
+    "paper_table1": case(),
+    # Paper section 3.2: K_i = 1.9 damping, step disturbance at 0.5 s.
+    "paper_damped_disturbed": case(
+        damping=1.9 * LINK_INERTIA, disturbance_time=0.5, disturbance_torque=(2.0, 1.0, 0.5)
+    ),
+    "cubic_down_hold_known_gain_ts01": case(
+        duration=0.5,
+        sampling_time=0.01,
+        profile=L.PROFILE_CUBIC,
+        elbow=-1.0,
+        impulse_mode=L.IMPULSE_HOLD,
+        position_gain=4.0,
+        payload_known=True,
+        damping=(0.5, 0.3, 0.39),
+    ),
+    # Disturbance from substep 254 of 20 per interval: it switches on mid-interval.
+    "ts02_overrun_zero_payload_disturbed": case(
+        duration=0.4,
+        t_end=0.6,
+        sampling_time=0.02,
+        payload_force=0.0,
+        rotor_inertia=(0.3, 0.2, 0.05),
+        position_gain=5.0,
+        disturbance_time=0.2537,
+        disturbance_torque=(5.0, -3.0, 1.0),
+        disturbance_force=(10.0, -15.0),
+    ),
+    "nsub1_down_gain_damped": case(
+        duration=0.5,
+        max_step=0.005,
+        elbow=-1.0,
+        position_gain=10.0,
+        damping=1.9 * LINK_INERTIA,
+    ),
+    "hold_nsub1_cubic_overrun_known_disturbed": case(
+        duration=0.3,
+        t_end=0.5,
+        max_step=0.01,
+        profile=L.PROFILE_CUBIC,
+        impulse_mode=L.IMPULSE_HOLD,
+        payload_force=10.0,
+        payload_known=True,
+        disturbance_time=0.3,
+        disturbance_torque=(0.0, 4.0, -1.0),
+    ),
+    "ts01_nsub2_tip_force_rotor_hold": case(
+        duration=0.5,
+        sampling_time=0.01,
+        max_step=0.005,
+        payload_force=35.0,
+        rotor_inertia=(0.5, 0.3, 0.2),
+        impulse_mode=L.IMPULSE_HOLD,
+        position_gain=3.0,
+        disturbance_time=0.2,
+        disturbance_force=(0.0, -25.0),
+    ),
+}
+
+
+def test_cases_cover_every_option():
+    rows = np.array(list(CASES.values()))
+    n_total = rows[:, L.N_SAMPLES] * rows[:, L.N_SUB]
+    disturbed = rows[:, L.DISTURBANCE_STEP] < n_total
+    t_end = rows[:, L.N_SAMPLES] * rows[:, L.SAMPLING_TIME]
+    assert set(rows[:, L.PROFILE]) == {L.PROFILE_QUINTIC, L.PROFILE_CUBIC}
+    assert set(rows[:, L.ELBOW]) == {1.0, -1.0}
+    assert set(rows[:, L.IMPULSE_MODE]) == {L.IMPULSE_INSTANT, L.IMPULSE_HOLD}
+    assert set(rows[:, L.SAMPLING_TIME]) == {0.02, 0.01, 0.005}
+    assert (rows[:, L.N_SUB] == 1).any() and (rows[:, L.N_SUB] > 1).any()
+    assert (rows[:, L.POSITION_GAIN] > 0).any()
+    assert (t_end > rows[:, L.DURATION] * (1 + 1e-9)).any()
+    weight, known = rows[:, L.PAYLOAD_FORCE], rows[:, L.PAYLOAD_KNOWN]
+    assert ((weight > 0) & (known == 1)).any() and ((weight > 0) & (known == 0)).any()
+    assert (weight == 0).any()
+    damping = rows[:, L.DAMPING : L.DAMPING + 3]
+    assert (np.ptp(damping, axis=1) > 0).any()  # per-joint values
+    rotor = rows[:, L.ROTOR_INERTIA : L.ROTOR_INERTIA + 3]
+    assert (np.abs(rotor - rows[:, L.INERTIA : L.INERTIA + 3]).max(axis=1) > 0).any()
+    torque = np.abs(rows[:, L.DISTURBANCE_TORQUE : L.DISTURBANCE_TORQUE + 3]).max(axis=1) > 0
+    force = np.abs(rows[:, L.DISTURBANCE_FORCE : L.DISTURBANCE_FORCE + 2]).max(axis=1) > 0
+    mid_run = disturbed & (rows[:, L.DISTURBANCE_STEP] > 0)
+    assert (mid_run & torque).any() and (mid_run & force).any()
+    # One disturbance starts strictly inside a sampling interval.
+    assert (disturbed & (rows[:, L.DISTURBANCE_STEP] % rows[:, L.N_SUB] != 0)).any()
+
+
+def run(row, record=True):
+    metrics = np.empty(L.N_METRICS)
+    trajectory = np.empty((int(row[L.N_SAMPLES]) + 1 if record else 0, L.N_TRAJECTORY_COLUMNS))
+    status = engine.simulate(row, metrics, trajectory)
+    return metrics, status, trajectory
+
+
+@functools.cache
+def reference(name):
+    return naive.simulate(CASES[name])
+
+
+def assert_trajectories_match(got, expected):
+    """rtol 1e-9, with atol 1e-9 of each column's largest magnitude.
+
+    Entries that cross zero (rates at rest, impulses at t = 0, the error-free first sample) are
+    thus compared at the column's own precision instead of relative to ~0.
+    """
+    assert got.shape == expected.shape
+    scale = np.nanmax(np.abs(expected), axis=0)
+    scale[scale == 0] = 1.0
+    for j, name in enumerate(L.TRAJECTORY_COLUMNS):
+        assert_allclose(
+            got[:, j],
+            expected[:, j],
+            rtol=1e-9,
+            atol=1e-9 * scale[j],
+            equal_nan=True,
+            err_msg=name,
+        )
+
+
+def _nan_pattern_equal(a, b):
+    return np.array_equal(np.isnan(a), np.isnan(b))
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_engine_matches_reference(name):
+    metrics, status, trajectory = run(CASES[name])
+    ref_metrics, ref_status, ref_trajectory = reference(name)
+    assert status == ref_status == L.STATUS_OK
+    assert np.all(np.isfinite(metrics))
+    # Spec section 8: 1e-9 relative on every metric. atol 1e-12 (m, rad, N m s) only matters
+    # for a metric that is ~0; none of these cases has one below 1e-3.
+    close = np.isclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)  # same test as below
+    differing = [
+        f"{metric}: {got!r} vs reference {want!r}"
+        for metric, got, want, ok in zip(L.METRIC_NAMES, metrics, ref_metrics, close, strict=True)
+        if not ok
+    ]
+    assert not differing, "metrics differ from the reference:\n" + "\n".join(differing)
+    assert_allclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)
+    assert _nan_pattern_equal(trajectory, ref_trajectory)
+    assert_trajectories_match(trajectory, ref_trajectory)
+    # The last row has no control action (spec section 7): NaN tau_ff and impulse.
+    assert np.all(np.isnan(trajectory[-1, 19:])) and np.all(np.isfinite(trajectory[:-1]))
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_recording_does_not_change_metrics(name):
+    with_trajectory, status1, _ = run(CASES[name], record=True)
+    without, status2, _ = run(CASES[name], record=False)
+    assert status1 == status2
+    assert np.array_equal(with_trajectory, without, equal_nan=True)
+
+
+# ---------------------------------------------------------------- divergence
+
+DIVERGING = {
+    # A 1e6 N m step on joint 1 from 0.25 s: the rate passes 1e3 rad/s within one interval.
+    "huge_disturbance": case(
+        duration=0.5, disturbance_time=0.25, disturbance_torque=(1e6, 0.0, 0.0)
+    ),
+    # lambda Ts >> 2: the instant position correction overshoots and grows every sample.
+    "huge_gain_instant": case(duration=0.5, position_gain=1e4),
+    "huge_gain_hold_ts02": case(
+        duration=0.5, sampling_time=0.02, impulse_mode=L.IMPULSE_HOLD, position_gain=1e3
+    ),
+    # Rotor inertia I_r3 > 2 M33: each instant correction overshoots, the joint-3 rate error
+    # grows ~2x per sample and stays finite; only the 1e3 rad/s rule stops it (at sample 17).
+    "rotor_overshoot": case(duration=0.5, rotor_inertia=(1.0, 0.6, 0.3)),
+}
+
+
+@pytest.mark.filterwarnings("error")  # no RuntimeWarning leaks out of the engine either
+@pytest.mark.parametrize("name", list(DIVERGING))
+def test_divergence_is_reported_not_raised(name):
+    row = DIVERGING[name]
+    metrics, status, trajectory = run(row)
+    assert status == L.STATUS_DIVERGED
+    assert np.all(np.isnan(metrics))
+    # Rows up to the last finished sample are finite, every row after it is NaN.
+    bad = ~np.all(np.isfinite(trajectory[:, :19]), axis=1)
+    first = int(np.argmax(bad))
+    assert bad.any() and first > 0
+    assert np.all(np.isnan(trajectory[first:]))
+    assert np.all(np.isfinite(trajectory[: first - 1]))  # row first - 1 has finite states
+    assert np.all(np.isfinite(trajectory[first - 1, :19]))
+    if name == "huge_disturbance":  # diverges in the interval the disturbance starts
+        assert first == 51
+    # The reference agrees on the status and on where the run stops.
+    with np.errstate(all="ignore"):
+        ref_metrics, ref_status, ref_trajectory = naive.simulate(row)
+    assert ref_status == L.STATUS_DIVERGED and np.all(np.isnan(ref_metrics))
+    assert _nan_pattern_equal(trajectory, ref_trajectory)
+    assert_trajectories_match(trajectory, ref_trajectory)
+    # Without a trajectory: same status and NaN metrics.
+    metrics2, status2, _ = run(row, record=False)
+    assert status2 == L.STATUS_DIVERGED and np.all(np.isnan(metrics2))
+
+
+@pytest.mark.parametrize(
+    "rotor_inertia, joint",
+    [((15.0, 0.6, 0.1), 0), ((12.0, 0.6, 0.1), 1), ((1.0, 0.6, 0.3), 2)],
+    ids=["joint1", "joint2", "joint3"],
+)
+def test_divergence_by_the_rate_threshold(rotor_inertia, joint):
+    """A finite state with one joint rate past 1e3 rad/s counts as diverged (spec section 6).
+
+    Rotor inertias beyond twice the joint's inertia make each instant correction overshoot:
+    the rate error grows every sample and stays finite, so only the rate rule can stop it.
+    """
+    row = case(duration=0.5, rotor_inertia=rotor_inertia)
+    _, status, trajectory = run(row)
+    assert status == L.STATUS_DIVERGED
+    first = int(np.argmax(np.isnan(trajectory[:, 1])))
+    assert first > 1
+    last = trajectory[first - 1]
+    assert 100.0 < np.abs(last[13:16]).max() <= L.DIVERGENCE_RATE  # growing, still under 1e3
+    # Redo the failing interval with the reference's pieces: the state is finite and exactly
+    # this joint's rate is past 1e3 rad/s.
+    q, qd = last[7:10], last[13:16]
+    _, q_d, qd_d, _ = naive.desired_state(row, (first - 1) * row[L.SAMPLING_TIME])
+    arm = naive.arm_from_row(row)
+    impulse = row[L.ROTOR_INERTIA : L.ROTOR_INERTIA + 3] * (qd_d - qd)  # lambda = 0 here
+    # Same J_k as recorded: rounding of O(1e2) rates times O(10) inertias.
+    assert_allclose(impulse, last[22:25], rtol=1e-12, atol=1e-10)
+    qd = qd + np.linalg.solve(naive.mass_matrix(q, arm), impulse)
+    h = row[L.SAMPLING_TIME] / row[L.N_SUB]
+    for _ in range(int(row[L.N_SUB])):
+        q, qd = naive.rk4_step(row, q, qd, h, last[19:22], False)
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd))
+    assert list(np.abs(qd) > L.DIVERGENCE_RATE) == [j == joint for j in range(3)]
+    # The run stopped right there: the case cut one interval earlier finishes fine.
+    shorter = row.copy()
+    shorter[L.N_SAMPLES] = first - 1
+    metrics, status, _ = run(shorter)
+    assert status == L.STATUS_OK and np.all(np.isfinite(metrics))
+
+
+# ---------------------------------------------------------------- path_failure
+
+
+def first_bad_sample(row):
+    """Index of the first sample where the reference's desired_state raises, else -1."""
+    for k in range(int(row[L.N_SAMPLES]) + 1):
+        try:
+            naive.desired_state(row, k * row[L.SAMPLING_TIME])
+        except ValueError:
+            return k
+    return -1
+
+
+def test_path_failure_accepts_the_paper_path():
+    for elbow in (1.0, -1.0):
+        for ts in (0.005, 0.01, 0.02):
+            row = case(sampling_time=ts, elbow=elbow, t_end=3.0)
+            assert engine.path_failure(row) == -1
+
+
+@pytest.mark.parametrize(
+    "end, expected",
+    [
+        ((2.0, 0.6, np.pi / 2), "inside"),  # leaves the workspace mid-path
+        ((1.25, 0.0, 0.0), "last"),  # ends fully stretched: singular at t = T only
+    ],
+)
+def test_path_failure_finds_first_bad_sample(end, expected):
+    row = case(end=end, t_end=2.5)  # samples past T hold the bad end pose
+    index = engine.path_failure(row)
+    assert index == first_bad_sample(row)
+    n_duration = round(row[L.DURATION] / row[L.SAMPLING_TIME])
+    if expected == "inside":
+        assert 0 < index < n_duration
+    else:
+        assert index == n_duration
+
+
+def test_path_failure_unreachable_start():
+    # Wrist at the base, inside the unreachable disc of radius l1 - l2 = 0.1 m.
+    assert engine.path_failure(case(start=(0.15, 0.0, 0.0))) == 0
+    assert engine.path_failure(case(start=(3.0, 0.0, 0.0))) == 0
+
+
+# ---------------------------------------------------------------- simulate_many determinism
+
+BATCH = np.array([*CASES.values(), *DIVERGING.values()])
+
+
+@functools.cache
+def one_by_one():
+    rows = [run(row, record=False) for row in BATCH]
+    return np.array([m for m, _, _ in rows]), np.array([s for _, s, _ in rows])
+
+
+def run_many(params):
+    metrics = np.empty((params.shape[0], L.N_METRICS))
+    status = np.empty(params.shape[0], dtype=np.int64)
+    engine.simulate_many(params, metrics, status)
+    return metrics, status
+
+
+def test_simulate_many_equals_simulate_whole_block():
+    metrics, status = one_by_one()
+    assert set(status) == {L.STATUS_OK, L.STATUS_DIVERGED}
+    got_metrics, got_status = run_many(BATCH)
+    assert np.array_equal(got_status, status)
+    assert np.array_equal(got_metrics, metrics, equal_nan=True)  # bit for bit
+    # And equal to simulate with a trajectory recorded.
+    for i, row in enumerate(BATCH):
+        recorded, _, _ = run(row, record=True)
+        assert np.array_equal(recorded, metrics[i], equal_nan=True)
+
+
+@settings(deadline=None, max_examples=25)
+@given(data=st.data())
+def test_simulate_many_any_block_split_and_order(data):
+    n = BATCH.shape[0]
+    order = np.array(data.draw(st.permutations(range(n))))
+    cuts = sorted(data.draw(st.sets(st.integers(1, n - 1), max_size=n - 1)))
+    expected_metrics, expected_status = one_by_one()
+    for block in np.split(order, cuts):
+        got_metrics, got_status = run_many(np.ascontiguousarray(BATCH[block]))
+        assert np.array_equal(got_status, expected_status[block])
+        assert np.array_equal(got_metrics, expected_metrics[block], equal_nan=True)
+
+
+# A sweep-like block: many rows with the same sample and substep counts (so an implementation
+# that batches such rows puts them side by side), one of them diverging mid-run.
+SWEEP = np.array(
+    [
+        case(
+            duration=0.5, damping=K * LINK_INERTIA, payload_known=bool(i % 2), position_gain=0.5 * i
+        )
+        for i, K in enumerate(np.linspace(0.0, 3.9, 12))
+    ]
+    + [DIVERGING["huge_disturbance"]]
+)
+
+
+@functools.cache
+def sweep_one_by_one():
+    rows = [run(row, record=False) for row in SWEEP]
+    return np.array([m for m, _, _ in rows]), np.array([s for _, s, _ in rows])
+
+
+def test_sweep_block_shares_counts():
+    assert len(set(SWEEP[:, L.N_SAMPLES])) == 1 and len(set(SWEEP[:, L.N_SUB])) == 1
+    assert list(sweep_one_by_one()[1]).count(L.STATUS_DIVERGED) == 1
+
+
+@settings(deadline=None, max_examples=25)
+@given(data=st.data())
+def test_simulate_many_sweep_block_any_split_and_order(data):
+    n = SWEEP.shape[0]
+    order = np.array(data.draw(st.permutations(range(n))))
+    cuts = sorted(data.draw(st.sets(st.integers(1, n - 1), max_size=4)))
+    expected_metrics, expected_status = sweep_one_by_one()
+    for block in np.split(order, cuts):
+        got_metrics, got_status = run_many(np.ascontiguousarray(SWEEP[block]))
+        assert np.array_equal(got_status, expected_status[block])
+        assert np.array_equal(got_metrics, expected_metrics[block], equal_nan=True)
+
+
+def test_simulate_many_repeated_rows_and_empty_block():
+    row = SWEEP[3]
+    metrics, status = run_many(np.tile(row, (11, 1)))
+    single, single_status, _ = run(row, record=False)
+    assert np.all(status == single_status)
+    assert all(np.array_equal(m, single) for m in metrics)
+    empty_metrics, empty_status = run_many(np.empty((0, L.N_PARAMS)))
+    assert empty_metrics.shape == (0, L.N_METRICS) and empty_status.shape == (0,)
