@@ -69,4 +69,12 @@ for K in 0.1 1.9; do
     n=$((n + 2))
 done
 
-echo "Table 2: $OUT/table2.md; figures: $FIG/" >&2
+# What the paper leaves open, swept and ranked against Table 2; the closest variant's table
+# (docs/paper-comparison.md).
+cli run configs/paper-variants.yaml --out results/paper-variants --overwrite
+cli compare results/paper-variants --top 10 > results/paper-variants/ranking.md
+cli run configs/paper-closest.yaml --out results/paper-closest --overwrite
+cli table results/paper-closest --format md --out results/paper-closest/table2.md > /dev/null
+cli contour results/paper-closest
+
+echo "Table 2: $OUT/table2.md; figures: $FIG/; variants: results/paper-variants/ranking.md" >&2
