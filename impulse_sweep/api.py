@@ -32,7 +32,7 @@ def load_case(path: str | Path, case: int = 0, overrides: Sequence[str] = ()) ->
     where the sweep would override it).
     """
     source = str(path)
-    settings = [(*config.parse_override(text), f"--set {text}") for text in overrides]
+    settings = config.parse_overrides(overrides, source)
     shapes_sweep = [s for s in settings if s[0] == "sweep" or s[0].startswith(config.SWEEP_GROUPS)]
     loaded, raw = config.load(Path(path))
     loaded, raw = config.apply(loaded, raw, shapes_sweep, source)

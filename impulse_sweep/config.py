@@ -250,10 +250,13 @@ def parse_override(text: str) -> tuple[str, Any]:
     if not sep or not path:
         raise ConfigError(f"--set {text!r}: expected PATH=VALUE")
     group = next((g for g in SWEEP_GROUPS if path.startswith(g)), None)
-    if group is not None:
-        split_path(path.removeprefix(group))
-    elif path not in SET_ONLY_PATHS:
-        split_path(path)
+    try:
+        if group is not None:
+            split_path(path.removeprefix(group))
+        elif path not in SET_ONLY_PATHS:
+            split_path(path)
+    except ConfigError as error:
+        raise ConfigError(f"--set {text!r}: {error}") from None
     try:
         return path, yaml.safe_load(value)
     except yaml.YAMLError:
@@ -307,11 +310,22 @@ def load(path: Path, overrides: list[str] = ()) -> tuple[Config, dict]:
     source = str(path)
     raw = read_yaml(Path(path))
     config = validate(raw, source)
-    settings = [(*parse_override(text), f"--set {text}") for text in overrides]
+    settings = parse_overrides(overrides, source)
     config, raw = apply(config, raw, settings, source)
     for key, _, _ in settings:
         _refuse_swept(config, key, source)
     return config, raw
+
+
+def parse_overrides(overrides: Iterable[str], source: str) -> list[tuple[str, Any, str]]:
+    """(path, value, label) of each `--set PATH=VALUE`; errors name the config file."""
+    settings = []
+    for text in overrides:
+        try:
+            settings.append((*parse_override(text), f"--set {text}"))
+        except ConfigError as error:
+            raise ConfigError(f"{source}: {error}") from None
+    return settings
 
 
 def apply(

@@ -147,6 +147,13 @@ def write_text(path: Path, text: str) -> None:
     _atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
+def _write_or_fail(path: Path, text: str) -> None:
+    try:
+        write_text(path, text)
+    except OSError as error:
+        raise RunError(f"{path}: cannot write ({error}); finished chunks are kept") from None
+
+
 def versions() -> dict[str, str]:
     names = ("impulse-sweep", "numpy", "numba", "pandas", "pyarrow", "joblib", "pydantic")
     found = {"python": platform.python_version()}
@@ -188,7 +195,8 @@ def prepare(out_dir: Path, digest: str, overwrite: bool) -> None:
     manifest = read_manifest(out_dir)
     if overwrite:
         return
-    if manifest is None and any(p.name != LOCK_FILE for p in out_dir.iterdir()):
+    ours = {LOCK_FILE, f".{MANIFEST_FILE}"}  # the lock, and a manifest being written
+    if manifest is None and any(not p.name.startswith(tuple(ours)) for p in out_dir.iterdir()):
         raise ConfigError(
             f"--out {out_dir}: not empty and not a results directory; "
             "choose another --out or pass --overwrite"
@@ -250,7 +258,6 @@ def run(
                 (out_dir / name).unlink(missing_ok=True)
             shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
         parts = out_dir / PARTS_DIR
-        parts.mkdir(exist_ok=True)
         manifest = read_manifest(out_dir) or {}
         manifest.update(
             {
@@ -266,12 +273,17 @@ def run(
                 "jobs": jobs,
             }
         )
-        write_text(
-            out_dir / CONFIG_FILE,
-            yaml.safe_dump(space.config.model_dump(mode="json"), sort_keys=False),
-        )
-        write_text(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
+        # The manifest first: from then on the directory is known as this config's results.
+        config_text = yaml.safe_dump(space.config.model_dump(mode="json"), sort_keys=False)
+        _write_or_fail(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
+        _write_or_fail(out_dir / CONFIG_FILE, config_text)
+        try:
+            parts.mkdir(exist_ok=True)
+        except OSError as error:
+            raise RunError(f"{parts}: cannot create ({error})") from None
 
+        for stale in parts.glob(".part-*"):  # a chunk being written when a run was killed
+            stale.unlink(missing_ok=True)
         done = finished_cases(out_dir)
         todo = np.setdiff1d(np.arange(space.n_cases, dtype=np.int64), done)
         size = chunk_size or default_chunk_size(space.n_cases, jobs)
@@ -292,7 +304,13 @@ def run(
             count += len(frame)
             report(count, space.n_cases)
 
-        counts = merge(out_dir)
+        try:
+            counts = merge(out_dir)
+        except OSError as error:
+            raise RunError(
+                f"{out_dir / CASES_FILE}: cannot write ({error}); the finished chunks are kept "
+                "in parts/ and the same command merges them"
+            ) from None
         manifest.update(
             {
                 "status": "complete",
@@ -301,7 +319,7 @@ def run(
                 "seconds": time.time() - started,
             }
         )
-        write_text(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
+        _write_or_fail(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
     return RunSummary(out_dir, space.n_cases, len(todo), counts, time.time() - started)
 
 
@@ -322,29 +340,34 @@ def estimated_seconds(space: CaseSpace, case_id: np.ndarray) -> float:
 def _execute(space, chunks, jobs, backend, scheduler, kernel, in_process) -> Iterator[pd.DataFrame]:
     """Yield finished chunks' frames in order of completion, retrying lost workers.
 
-    A chunk whose worker process dies is retried once; chunks still unfinished after a
-    second loss run one at a time, and a chunk that kills its worker alone is recorded as
-    'error' (the loss cannot be pinned on a chunk while several share the pool).
+    When a worker process dies, the pool cannot say whose chunk killed it, so the unfinished
+    chunks then run one at a time: the culprit, run again alone (its one retry), kills its
+    worker again and is recorded as 'error'; the others finish, and once the culprit is found
+    the rest go back to the pool. A loss that does not recur costs only the serial stretch.
     """
     pending = {int(ids[0]): ids for ids in chunks}
     if in_process:  # no worker start-up for a small sweep; nothing to retry
         for ids in chunks:
             yield run_chunk(space, ids, kernel)
         return
-    for _ in range(2):
+    while pending:
         try:
             for frame in _parallel(space, list(pending.values()), jobs, backend, scheduler, kernel):
                 pending.pop(int(frame["case_id"].iloc[0]))
                 yield frame
             return
-        except _worker_lost() as error:
-            lost = error
-    for ids in list(pending.values()):
-        try:
-            yield from _parallel(space, [ids], max(jobs, 2), backend, scheduler, kernel)
-        except _worker_lost() as error:
-            lost = error
-            yield error_frame(space, ids, f"worker process died twice: {lost}")
+        except _worker_lost():
+            pass
+        for first, ids in list(pending.items()):
+            try:
+                (frame,) = _parallel(space, [ids], max(jobs, 2), backend, scheduler, kernel)
+            except _worker_lost() as error:
+                frame = error_frame(space, ids, f"worker process died twice: {error}")
+                pending.pop(first)
+                yield frame
+                break  # the culprit: the rest go back to the pool
+            pending.pop(first)
+            yield frame
 
 
 def _parallel(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.DataFrame]:
@@ -413,10 +436,10 @@ def merge(out_dir: Path) -> dict[str, int]:
         tables.insert(0, pq.read_table(out_dir / CASES_FILE))
     table = pa.concat_tables(tables, promote_options="default") if tables else None
     if table is not None:
-        table = table.sort_by("case_id")
-        ids = table["case_id"].to_numpy()
-        if len(np.unique(ids)) != len(ids):
-            raise RunError(f"{out_dir}: duplicate case_id in parts; rerun with --overwrite")
+        # A case found twice (a run killed between writing cases.parquet and removing parts/)
+        # has the same values both times: cases are deterministic. Keep one, sorted by case_id.
+        _, first = np.unique(table["case_id"].to_numpy(), return_index=True)
+        table = table.take(first)
         _atomic_write(
             out_dir / CASES_FILE, lambda tmp: pq.write_table(table, tmp, row_group_size=65536)
         )
