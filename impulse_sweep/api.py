@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from . import config
-from .cases import MAX_CASES, CaseSpace, expand, label_column
+from .cases import MAX_CASES, CaseSpace, expand, label_column, plain_value
 from .config import ConfigError
 
 
@@ -36,19 +35,12 @@ def load_case(path: str | Path, case: int = 0, overrides: Sequence[str] = ()) ->
     shapes_sweep = [s for s in settings if s[0] == "sweep" or s[0].startswith(config.SWEEP_GROUPS)]
     loaded, raw = config.load(Path(path))
     loaded, raw = config.apply(loaded, raw, shapes_sweep, source)
-    space = CaseSpace(loaded, raw, source, max_cases=sys.maxsize)  # numbering only
+    space = expand(loaded, raw, source)  # the whole sweep checked, as for `run`
     if not 0 <= case < space.n_cases:
         raise ConfigError(f"--case {case}: the config has cases 0..{space.n_cases - 1}")
     row = space.cases(np.array([case]))
-    pins = [(p, _plain(row[label_column(p)].iloc[0]), f"case {case}") for p in space.swept]
+    pins = [(p, plain_value(row[label_column(p)].iloc[0]), f"case {case}") for p in space.swept]
     rest = [s for s in settings if s not in shapes_sweep]
     single = {k: v for k, v in raw.items() if k != "sweep"}
     loaded, single = config.apply(config.validate(single, source), single, pins + rest, source)
     return expand(loaded, single, source)
-
-
-def _plain(value):
-    """A numpy scalar or array from a case table as the plain Python value YAML would give."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return value.item() if isinstance(value, np.generic) else value

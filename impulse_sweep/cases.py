@@ -318,7 +318,9 @@ _PATH_FIELDS = (
 def _which(table: pd.DataFrame, space: CaseSpace, row: int) -> str:
     if not space.swept:
         return ""
-    values = ", ".join(f"{p}={table[label_column(p)].iloc[row]!r}" for p in space.swept)
+    values = ", ".join(
+        f"{p}={plain_value(table[label_column(p)].iloc[row])!r}" for p in space.swept
+    )
     return f" (case {int(table['case_id'].iloc[row])}: {values})"
 
 
@@ -327,3 +329,12 @@ def expand(config: Config, raw: Mapping, source: str, max_cases: int = MAX_CASES
     space = CaseSpace(config, raw, source, max_cases)
     space.check()
     return space
+
+
+def plain_value(value: Any) -> Any:
+    """A numpy scalar or array from a case table as the plain Python value YAML would give."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return [plain_value(v) for v in value]
+    return value.item() if isinstance(value, np.generic) else value

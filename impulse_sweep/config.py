@@ -180,6 +180,7 @@ VECTOR_SIZES = {
 }  # fmt: skip
 SET_ONLY_PATHS = ("name", "arm", "sweep")  # settable with --set, not sweepable
 SWEEP_GROUPS = ("sweep.grid.", "sweep.zip.")  # --set sweep.grid.damping.K=[0, 1] adds an axis
+SET_ONLY_PATHS += ("sweep.grid", "sweep.zip")  # --set sweep.zip={} replaces a whole group
 
 
 def split_path(path: str) -> tuple[str, int | None]:
@@ -198,10 +199,19 @@ def split_path(path: str) -> tuple[str, int | None]:
     )
 
 
+# Errors that only say the input is not some other member of a union (arm: a preset string
+# *or* a mapping; an axis: a list *or* linspace/logspace/range): noise beside a real error.
+_MISMATCH = {"string_type", "model_type", "dict_type", "list_type", "model_attributes_type"}
+
+
 def format_validation_error(error: ValidationError, source: str, prefix: str = "") -> str:
     lines = []
-    for item in error.errors():
-        loc = ".".join(str(p) for p in item["loc"] if not _is_union_tag(p))
+    items = error.errors()
+    located = [_location(i["loc"]) for i in items]
+    real = {loc for loc, i in zip(located, items, strict=True) if i["type"] not in _MISMATCH}
+    for loc, item in zip(located, items, strict=True):
+        if item["type"] in _MISMATCH and any(r == loc or r.startswith(f"{loc}.") for r in real):
+            continue
         where = ".".join(p for p in (prefix, loc) if p) or "(top level)"
         message = item["msg"].removeprefix("Value error, ")
         if item["type"] == "extra_forbidden":
@@ -210,6 +220,16 @@ def format_validation_error(error: ValidationError, source: str, prefix: str = "
             message += f" (got {item['input']!r})"
         lines.append(f"{source}: {where}: {message}")
     return "\n".join(dict.fromkeys(lines))
+
+
+def _location(loc: tuple) -> str:
+    """('arm', 'inertia', 2) -> 'arm.inertia3': list entries as component paths (1-based)."""
+    text = ""
+    for part in loc:
+        if _is_union_tag(part):
+            continue
+        text += str(part + 1) if isinstance(part, int) else f".{part}" if text else str(part)
+    return text
 
 
 def _is_union_tag(part: Any) -> bool:
@@ -229,6 +249,29 @@ def validate(raw: Any, source: str) -> Config:
         raise ConfigError(format_validation_error(error, source)) from None
 
 
+class _Loader(yaml.SafeLoader):
+    """yaml.SafeLoader that also reads 1e-4 and 5e3 as floats (YAML 1.1 wants 1.0e-4)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str) -> Any:
+    """Parse YAML safely: plain data only, no tags that construct objects."""
+    return yaml.load(text, Loader=_Loader)
+
+
 def read_yaml(path: Path) -> Any:
     """Read a YAML file safely (no object-constructing tags); ConfigError on any problem."""
     path = Path(path)
@@ -237,7 +280,7 @@ def read_yaml(path: Path) -> Any:
     if not path.is_file():
         raise ConfigError(f"{path}: is not a file")
     try:
-        return yaml.safe_load(path.read_text())
+        return load_yaml(path.read_text())
     except yaml.YAMLError as error:
         raise ConfigError(f"{path}: not valid YAML: {error}") from None
     except (OSError, UnicodeDecodeError) as error:
@@ -258,7 +301,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     except ConfigError as error:
         raise ConfigError(f"--set {text!r}: {error}") from None
     try:
-        return path, yaml.safe_load(value)
+        return path, load_yaml(value)
     except yaml.YAMLError:
         raise ConfigError(f"--set {text!r}: the value is not valid YAML") from None
 
@@ -266,6 +309,10 @@ def parse_override(text: str) -> tuple[str, Any]:
 def with_value(config: Config, raw: Mapping, path: str, value: Any, source: str) -> dict:
     """A copy of the raw mapping with `value` at `path` (a component path sets one entry)."""
     raw = copy.deepcopy(dict(raw))
+    if path in ("sweep.grid", "sweep.zip"):
+        sweep = raw.get("sweep") or {}
+        raw["sweep"] = {**(sweep if isinstance(sweep, dict) else {}), path[6:]: value}
+        return raw
     if path in SET_ONLY_PATHS:
         raw[path] = value
         return raw

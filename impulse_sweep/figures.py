@@ -41,7 +41,7 @@ from matplotlib.lines import Line2D
 
 from . import config as cfg
 from .api import load_case
-from .cases import columns_of, label_column
+from .cases import columns_of, label_column, plain_value
 from .config import ConfigError
 from .core.layout import METRIC_NAMES, TRAJECTORY_COLUMNS
 from .runner import CASES_FILE, CONFIG_FILE, MANIFEST_FILE
@@ -918,25 +918,12 @@ def plot_trajectory(
     return TrajectoryPlot(figure, axes, lines, onset)
 
 
-def _plain(value: Any) -> Any:
-    """A cases-table value as plain YAML data (numpy scalars and arrays converted)."""
-    if isinstance(value, np.ndarray | list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.bool_ | bool):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating | float):
-        return float(value)
-    return value
-
-
 def _path_value(space, path: str) -> Any:
     """The resolved value of a config path in a single-case space (a vector shown as a list)."""
     if path in cfg.SET_ONLY_PATHS:
         return getattr(space.config, path)
     row = space.cases(np.array([0])).iloc[0]
-    values = [_plain(row[c]) for c in columns_of(path)]
+    values = [plain_value(row[c]) for c in columns_of(path)]
     return values[0] if len(set(map(str, values))) == 1 else values
 
 
