@@ -1,0 +1,58 @@
+"""Ranking a sweep's variants against the paper's Table 2 (`impulse-sweep compare`).
+
+Specification: figures issue section 5 (find the documented variant whose Table 2 comes closest
+to the paper's, and say how closeness is measured): the distance of a variant is the mean of
+|log10(ours / paper)| over Table 2's 20 numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from impulse_sweep import load_space, run
+from impulse_sweep.cli import app
+from impulse_sweep.figures import load_results
+from impulse_sweep.paper import METRICS, PAPER_TABLE2, rank_variants
+
+PAPER = "configs/paper.yaml"
+SWEEP = "sweep={grid: {payload.known: [false, true], damping.K: [0.0, 0.1, 0.9, 1.9]}}"
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("variants")
+    space = load_space(PAPER, [SWEEP, "trajectory.duration=0.5", "simulation.t_end=0.5"])
+    run(space, out, jobs=1)
+    return load_results(out)
+
+
+def test_distance_is_the_mean_absolute_log_ratio_to_table_2(results):
+    ranked = rank_variants(results)
+    assert len(ranked) == 2  # one variant per payload_known value
+    for _, variant in ranked.iterrows():
+        ours = results.cases.set_index("case_id").loc[variant["case_ids"], list(METRICS)]
+        want = np.mean(np.abs(np.log10(ours.to_numpy() / PAPER_TABLE2[list(METRICS)].to_numpy())))
+        assert variant["distance"] == pytest.approx(want, rel=1e-12)
+        assert variant["trend"] == int(np.sum(ours.to_numpy()[-1] < ours.to_numpy()[0]))
+    assert ranked["distance"].is_monotonic_increasing
+
+
+def test_a_perfect_match_has_distance_zero(results):
+    cases = results.cases.copy()
+    known = cases["payload_known"].to_numpy()
+    for k, row in zip((0.0, 0.1, 0.9, 1.9), PAPER_TABLE2.itertuples(), strict=True):
+        at = known & np.isclose(cases["K1"], k)
+        for metric in METRICS:
+            cases.loc[at, metric] = getattr(row, metric)
+    ranked = rank_variants(results.__class__(results.path, cases, results.manifest, results.config))
+    assert ranked.iloc[0]["payload_known"] and ranked.iloc[0]["distance"] == pytest.approx(
+        0, abs=1e-15
+    )
+
+
+def test_compare_prints_the_ranking(results):
+    output = CliRunner().invoke(app, ["compare", str(results.path), "--format", "csv"])
+    assert output.exit_code == 0, output.output
+    assert output.output.splitlines()[0].startswith("payload_known,distance,trend,cases")
