@@ -311,3 +311,29 @@ def test_shape_errors_and_arm_validation():
     ]:
         with pytest.raises(ValueError):
             Arm(**{**good, field: value})
+
+
+@settings(deadline=None, max_examples=30)
+@given(arm=arms, seed=st.integers(0, 2**32 - 1))
+def test_lane_accelerations_equal_the_scalar_form(arm, seed):
+    # The engine's vectorized accelerations_lanes writes out the formulas of
+    # joint_accelerations (which forward_dynamics uses); both must give the same qdd.
+    from impulse_sweep.core import dynamics as core
+    from impulse_sweep.core.layout import N_PARAMS
+
+    rng = np.random.default_rng(seed)
+    n = 19  # more than one vector register, and not a multiple of one: the remainder too
+    X = np.vstack([rng.uniform(-np.pi, np.pi, (3, n)), rng.uniform(-5, 5, (3, n))])
+    E = rng.uniform(-50, 50, (5, n))
+    C = rng.uniform(0, 3, (3, n))
+    row = np.zeros(N_PARAMS)
+    row[:13] = arm.as_array()
+    k = core.arm_constants(row)
+    out = np.empty((6, n))
+    core.accelerations_lanes(k, X, E, C, out)
+    for i in range(n):
+        tau = E[:3, i] - C[:, i] * X[3:, i]
+        want = core.joint_accelerations(k, *X[:, i], *tau, E[3, i], E[4, i])
+        # Same operations in the same order: equal to rounding (1e-12 of the largest term).
+        assert_allclose(out[3:, i], want, rtol=1e-12, atol=1e-12 * (1 + np.abs(want).max()))
+        assert_allclose(out[:3, i], X[3:, i], rtol=0, atol=0)

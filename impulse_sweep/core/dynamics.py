@@ -19,6 +19,7 @@ import numpy as np
 
 from .jit import jit
 from .layout import CENTROID, GRAVITY, INERTIA, LENGTH, MASS
+from .trig import sincos
 
 # Indices into the per-case constants array built by `arm_constants`.
 B11, B12, B13, B22, B23, B33, G1, G2, G3, I1, I2, I3, GRAV, L1, L2, L3 = range(16)
@@ -51,8 +52,10 @@ def arm_constants(params):
 def link_trig(q1, q2, q3):
     """cos and sin of the absolute link angles a_1, a_2, a_3, shared by every term."""
     a2 = q1 + q2
-    a3 = a2 + q3
-    return np.cos(q1), np.sin(q1), np.cos(a2), np.sin(a2), np.cos(a3), np.sin(a3)
+    s1, c1 = sincos(q1)
+    s2, c2 = sincos(a2)
+    s3, c3 = sincos(a2 + q3)
+    return c1, s1, c2, s2, c3, s3
 
 
 @jit
@@ -173,3 +176,55 @@ def energy(k, q1, q2, q3, qd1, qd2, qd3):
     )
     potential = k[GRAV] * (k[G1] * s1 + k[G2] * s2 + k[G3] * s3)
     return kinetic + potential
+
+
+@jit
+def accelerations_lanes(k, X, E, C, out):
+    """d/dt of many states of one arm: the damped plant of eq. 19, vectorized across lanes.
+
+    k: constants of the arm (shared by every lane); X (6, n): q1..3, qd1..3 per lane;
+    E (5, n): joint torques and tip force (fx, fy); C (3, n): joint damping; out (6, n): qd and
+    qdd. The same formulas as `joint_accelerations` and the helpers above, written out in one
+    call-free loop body (but for `sincos`, which is inlined), because only such a loop is
+    vectorized by LLVM; the tests hold the two forms equal.
+    """
+    d11, d22, d33 = k[B11] + k[I1], k[B22] + k[I2], k[B33] + k[I3]
+    b12, b13, b23 = k[B12], k[B13], k[B23]
+    g1, g2, g3 = k[GRAV] * k[G1], k[GRAV] * k[G2], k[GRAV] * k[G3]
+    l1, l2, l3 = k[L1], k[L2], k[L3]
+    for i in range(X.shape[1]):
+        a2 = X[0, i] + X[1, i]
+        s1, c1 = sincos(X[0, i])
+        s2, c2 = sincos(a2)
+        s3, c3 = sincos(a2 + X[2, i])
+        qd1, qd2, qd3 = X[3, i], X[4, i], X[5, i]
+        tau1 = E[0, i] - C[0, i] * qd1
+        tau2 = E[1, i] - C[1, i] * qd2
+        tau3 = E[2, i] - C[2, i] * qd3
+        fx, fy = E[3, i], E[4, i]
+        # D(a) and c(a, ad) of the module docstring; sin(a_i - a_j) by the product formula.
+        d12 = b12 * (c1 * c2 + s1 * s2)
+        d13 = b13 * (c1 * c3 + s1 * s3)
+        d23 = b23 * (c2 * c3 + s2 * s3)
+        p12 = b12 * (s1 * c2 - c1 * s2)
+        p13 = b13 * (s1 * c3 - c1 * s3)
+        p23 = b23 * (s2 * c3 - c2 * s3)
+        ad2 = qd1 + qd2
+        ad3 = ad2 + qd3
+        w1, w2, w3 = qd1 * qd1, ad2 * ad2, ad3 * ad3
+        r1 = tau1 - tau2 + l1 * (fy * c1 - fx * s1) - g1 * c1 - (p12 * w2 + p13 * w3)
+        r2 = tau2 - tau3 + l2 * (fy * c2 - fx * s2) - g2 * c2 - (-p12 * w1 + p23 * w3)
+        r3 = tau3 + l3 * (fy * c3 - fx * s3) - g3 * c3 - (-p13 * w1 - p23 * w2)
+        # D add = r by cofactors, then qdd = L^-1 add.
+        A11 = d22 * d33 - d23 * d23
+        A12 = d13 * d23 - d12 * d33
+        A13 = d12 * d23 - d13 * d22
+        A22 = d11 * d33 - d13 * d13
+        A23 = d12 * d13 - d11 * d23
+        A33 = d11 * d22 - d12 * d12
+        inv_det = 1.0 / (d11 * A11 + d12 * A12 + d13 * A13)
+        add1 = (A11 * r1 + A12 * r2 + A13 * r3) * inv_det
+        add2 = (A12 * r1 + A22 * r2 + A23 * r3) * inv_det
+        add3 = (A13 * r1 + A23 * r2 + A33 * r3) * inv_det
+        out[0, i], out[1, i], out[2, i] = qd1, qd2, qd3
+        out[3, i], out[4, i], out[5, i] = add1, add2 - add1, add3 - add2

@@ -1,18 +1,15 @@
 """The case loop: sampled computed-torque feedforward plus impulse feedback (Fig. 1).
 
-`simulate` runs one case from its parameter row and fills caller-allocated outputs;
-`simulate_many` runs a block of rows. Every case takes the same code path whatever block it
-lands in, so results are bit-identical for any chunking.
+Cases run LANES at a time in lockstep, so the RK4 loop, the hot part, is vectorized across
+cases (`accelerations_lanes`). `simulate_many` groups rows that share the arm, N and n_sub and
+pads a group's last block with copies of its last row; `simulate` runs one case in a block of
+copies of itself. Every case therefore takes the same code path whatever block it lands in,
+and its results are bit-identical for any chunking, order or job count.
 """
 
 import numpy as np
 
-from .dynamics import (
-    arm_constants,
-    impulse_response,
-    inverse_dynamics,
-    joint_accelerations,
-)
+from .dynamics import accelerations_lanes, arm_constants, impulse_response, inverse_dynamics
 from .jit import jit
 from .kinematics import desired_state, tip_pose
 from .layout import (
@@ -30,6 +27,7 @@ from .layout import (
     LENGTH,
     N_SAMPLES,
     N_SUB,
+    N_TRAJECTORY_COLUMNS,
     PAYLOAD_FORCE,
     PAYLOAD_KNOWN,
     PEAK_ERR,
@@ -41,6 +39,10 @@ from .layout import (
     STATUS_OK,
     TOTAL_IMPULSE,
 )
+
+# Cases advanced in lockstep. 16 doubles fill four AVX2 or two AVX-512 registers twice over;
+# fewer lanes leave LLVM's vectorized loop too short to pay for itself (docs/performance.md).
+LANES = 16
 
 
 @jit
@@ -54,161 +56,162 @@ def path_failure(params):
 
 
 @jit
-def rk4_step(k, state, h, tau1, tau2, tau3, c1, c2, c3, fx, fy):
-    """One classic RK4 step of the damped plant (eq. 19) with constant tau and tip force."""
-    q1, q2, q3, w1, w2, w3 = state
-    a1, a2, a3 = joint_accelerations(
-        k, q1, q2, q3, w1, w2, w3, tau1 - c1 * w1, tau2 - c2 * w2, tau3 - c3 * w3, fx, fy
-    )
-    hh = 0.5 * h
-    p1, p2, p3, v1, v2, v3 = (
-        q1 + hh * w1,
-        q2 + hh * w2,
-        q3 + hh * w3,
-        w1 + hh * a1,
-        w2 + hh * a2,
-        w3 + hh * a3,
-    )  # noqa: E501
-    b1, b2, b3 = joint_accelerations(
-        k, p1, p2, p3, v1, v2, v3, tau1 - c1 * v1, tau2 - c2 * v2, tau3 - c3 * v3, fx, fy
-    )
-    r1, r2, r3, u1, u2, u3 = (
-        q1 + hh * v1,
-        q2 + hh * v2,
-        q3 + hh * v3,
-        w1 + hh * b1,
-        w2 + hh * b2,
-        w3 + hh * b3,
-    )  # noqa: E501
-    e1, e2, e3 = joint_accelerations(
-        k, r1, r2, r3, u1, u2, u3, tau1 - c1 * u1, tau2 - c2 * u2, tau3 - c3 * u3, fx, fy
-    )
-    s1, s2, s3, z1, z2, z3 = (
-        q1 + h * u1,
-        q2 + h * u2,
-        q3 + h * u3,
-        w1 + h * e1,
-        w2 + h * e2,
-        w3 + h * e3,
-    )  # noqa: E501
-    f1, f2, f3 = joint_accelerations(
-        k, s1, s2, s3, z1, z2, z3, tau1 - c1 * z1, tau2 - c2 * z2, tau3 - c3 * z3, fx, fy
-    )
-    h6 = h / 6.0
-    return (
-        q1 + h6 * (w1 + 2.0 * (v1 + u1) + z1),
-        q2 + h6 * (w2 + 2.0 * (v2 + u2) + z2),
-        q3 + h6 * (w3 + 2.0 * (v3 + u3) + z3),
-        w1 + h6 * (a1 + 2.0 * (b1 + e1) + f1),
-        w2 + h6 * (a2 + 2.0 * (b2 + e2) + f2),
-        w3 + h6 * (a3 + 2.0 * (b3 + e3) + f3),
-    )
+def rk4_lanes(k, S, E, C, h, X, D):
+    """One classic RK4 step of every lane, in place on the states S (6, n) of one arm.
+
+    E (5, n): joint torques and tip force, constant over the step; C (3, n): damping;
+    h (n,): step; X (6, n) and D (4, 6, n): scratch for the stage states and derivatives.
+    """
+    n = S.shape[1]
+    accelerations_lanes(k, S, E, C, D[0])
+    for stage, weight in ((1, 0.5), (2, 0.5), (3, 1.0)):
+        for j in range(6):
+            for i in range(n):
+                X[j, i] = S[j, i] + weight * h[i] * D[stage - 1, j, i]
+        accelerations_lanes(k, X, E, C, D[stage])
+    for j in range(6):
+        for i in range(n):
+            S[j, i] += h[i] / 6.0 * (D[0, j, i] + 2.0 * (D[1, j, i] + D[2, j, i]) + D[3, j, i])
 
 
 @jit
-def simulate(params, metrics, trajectory):
-    """Run one case; fill metrics (N_METRICS,) and, if it has rows, trajectory (N+1, 25).
+def rk4_step(k, state, h, tau1, tau2, tau3, c1, c2, c3, fx, fy):
+    """One RK4 step of one arm, a single lane of `rk4_lanes`; state = (q1..3, qd1..3)."""
+    S = np.empty((6, 1))
+    for j in range(6):
+        S[j, 0] = state[j]
+    E = np.array([[tau1], [tau2], [tau3], [fx], [fy]])
+    C = np.array([[c1], [c2], [c3]])
+    rk4_lanes(k, S, E, C, np.array([h]), np.empty((6, 1)), np.empty((4, 6, 1)))
+    return S[0, 0], S[1, 0], S[2, 0], S[3, 0], S[4, 0], S[5, 0]
 
-    Returns STATUS_OK, or STATUS_DIVERGED (metrics NaN) when the state turns non-finite or a
-    joint rate exceeds DIVERGENCE_RATE after a sampling interval.
+
+@jit
+def simulate_lanes(params, metrics, status, trajectory):
+    """Run a block of LANES cases in lockstep; they must share the arm, N_SAMPLES and N_SUB.
+
+    params (LANES, N_PARAMS) in; metrics (LANES, N_METRICS) and status (LANES,) out; if
+    trajectory (N+1, 25) has rows, lane 0's samples are recorded into it. A lane whose state
+    is not finite, or whose joint rate exceeds DIVERGENCE_RATE, after a sampling interval is
+    STATUS_DIVERGED and its metrics NaN. Lanes never mix: each is computed with the same
+    operations as it would be alone.
     """
-    k = arm_constants(params)
-    l1, l2, l3 = params[LENGTH], params[LENGTH + 1], params[LENGTH + 2]
-    n_samples = int(params[N_SAMPLES])
-    n_sub = int(params[N_SUB])
-    ts = params[SAMPLING_TIME]
-    h = ts / n_sub
-    disturbance_step = params[DISTURBANCE_STEP]
-    ir = params[ROTOR_INERTIA : ROTOR_INERTIA + 3]
-    lam = params[POSITION_GAIN]
-    hold = params[IMPULSE_MODE] == IMPULSE_HOLD
-    c = params[DAMPING : DAMPING + 3]
-    weight = params[PAYLOAD_FORCE]
-    ff_fy = -weight if params[PAYLOAD_KNOWN] == 1.0 else 0.0
-    tau_dist = params[DISTURBANCE_TORQUE : DISTURBANCE_TORQUE + 3]
-    f_dist = params[DISTURBANCE_FORCE : DISTURBANCE_FORCE + 2]
+    n = params.shape[0]
+    n_samples = int(params[0, N_SAMPLES])
+    n_sub = int(params[0, N_SUB])
     record = trajectory.shape[0] > 0
-
-    desired = np.empty(12)
-    desired_state(params, 0.0, desired)
-    state = (desired[3], desired[4], desired[5], desired[6], desired[7], desired[8])
+    k = arm_constants(params[0])
+    ts = params[:, SAMPLING_TIME].copy()
+    h = ts / n_sub
+    C = np.ascontiguousarray(params[:, DAMPING : DAMPING + 3].T)
+    S = np.empty((6, n))  # q1, q2, q3, qd1, qd2, qd3 per lane
+    T = np.empty((3, n))  # joint torque held over the sampling interval
+    E = np.empty((5, n))  # joint torque and tip force over one substep
+    X = np.empty((6, n))
+    D = np.empty((4, 6, n))
+    desired = np.empty((n, 12))
+    alive = np.ones(n, dtype=np.bool_)
+    for i in range(n):
+        desired_state(params[i], 0.0, desired[i])
+        S[:, i] = desired[i, 3:9]
     metrics[:] = 0.0
-    status = STATUS_OK
+    status[:] = STATUS_OK
+
     for step in range(n_samples + 1):
-        desired_state(params, step * ts, desired)
-        q1, q2, q3, w1, w2, w3 = state
-        x, y, phi = tip_pose(l1, l2, l3, q1, q2, q3)
-        for i, actual in enumerate((x, y, phi)):
-            err = abs(desired[i] - actual)
-            metrics[PEAK_ERR + i] = max(metrics[PEAK_ERR + i], err)
-            metrics[RMS_ERR + i] += err * err
-            metrics[FINAL_ERR + i] = err
-        if record:
-            row = trajectory[step]
-            row[0] = step * ts
-            row[1], row[2], row[3] = x, y, phi
-            row[4:7] = desired[0:3]
-            row[7], row[8], row[9] = q1, q2, q3
-            row[10:13] = desired[3:6]
-            row[13], row[14], row[15] = w1, w2, w3
-            row[16:19] = desired[6:9]
-            row[19:25] = np.nan
+        for i in range(n):
+            p = params[i]
+            d = desired[i]
+            desired_state(p, step * ts[i], d)
+            pose = tip_pose(p[LENGTH], p[LENGTH + 1], p[LENGTH + 2], S[0, i], S[1, i], S[2, i])
+            for j in range(3):
+                err = abs(d[j] - pose[j])
+                metrics[i, PEAK_ERR + j] = max(metrics[i, PEAK_ERR + j], err)
+                metrics[i, RMS_ERR + j] += err * err
+                metrics[i, FINAL_ERR + j] = err
+            if record and i == 0:
+                row = trajectory[step]
+                row[0] = step * ts[0]
+                row[1], row[2], row[3] = pose
+                row[4:7] = d[0:3]
+                row[7:10] = S[0:3, 0]
+                row[10:13] = d[3:6]
+                row[13:16] = S[3:6, 0]
+                row[16:19] = d[6:9]
+                row[19:25] = np.nan
         if step == n_samples:
             break
-
-        # Primary controller, eq. 16, on the desired state; zero-order hold over the interval.
-        ff1, ff2, ff3 = inverse_dynamics(
-            k, desired[3], desired[4], desired[5], desired[6], desired[7], desired[8],
-            desired[9], desired[10], desired[11], 0.0, ff_fy,
-        )  # fmt: skip
-        ff1 += c[0] * desired[6]
-        ff2 += c[1] * desired[7]
-        ff3 += c[2] * desired[8]
-        # Impulse feedback, eqs. 20-22.
-        j1 = ir[0] * ((desired[6] - w1) + lam * (desired[3] - q1))
-        j2 = ir[1] * ((desired[7] - w2) + lam * (desired[4] - q2))
-        j3 = ir[2] * ((desired[8] - w3) + lam * (desired[5] - q3))
-        for i, (ff, jk) in enumerate(((ff1, j1), (ff2, j2), (ff3, j3))):
-            metrics[CORRECTION_IMPULSE + i] += abs(jk)
-            metrics[FEEDFORWARD_IMPULSE + i] += abs(ff) * ts
-        if record:
-            trajectory[step, 19], trajectory[step, 20], trajectory[step, 21] = ff1, ff2, ff3
-            trajectory[step, 22], trajectory[step, 23], trajectory[step, 24] = j1, j2, j3
-
-        if hold:
-            tau1, tau2, tau3 = ff1 + j1 / ts, ff2 + j2 / ts, ff3 + j3 / ts
-        else:
-            dw1, dw2, dw3 = impulse_response(k, q1, q2, q3, j1, j2, j3)
-            state = (q1, q2, q3, w1 + dw1, w2 + dw2, w3 + dw3)
-            tau1, tau2, tau3 = ff1, ff2, ff3
+        for i in range(n):
+            ff_and_impulse = _control(params[i], k, desired[i], S, T, i, metrics[i])
+            if record and i == 0:
+                trajectory[step, 19:25] = ff_and_impulse
         for sub in range(n_sub):
-            fx, fy = 0.0, -weight
-            t1, t2, t3 = tau1, tau2, tau3
-            if step * n_sub + sub >= disturbance_step:
-                fx += f_dist[0]
-                fy += f_dist[1]
-                t1 += tau_dist[0]
-                t2 += tau_dist[1]
-                t3 += tau_dist[2]
-            state = rk4_step(k, state, h, t1, t2, t3, c[0], c[1], c[2], fx, fy)
-
-        if not _bounded(state):
-            status = STATUS_DIVERGED
-            if record:
-                trajectory[step + 1 :] = np.nan
+            global_sub = step * n_sub + sub
+            for i in range(n):  # the disturbance acts from its first substep on (spec 5)
+                p = params[i]
+                on = global_sub >= p[DISTURBANCE_STEP]
+                for j in range(3):
+                    E[j, i] = T[j, i] + (p[DISTURBANCE_TORQUE + j] if on else 0.0)
+                E[3, i] = p[DISTURBANCE_FORCE] if on else 0.0
+                E[4, i] = (p[DISTURBANCE_FORCE + 1] if on else 0.0) - p[PAYLOAD_FORCE]
+            rk4_lanes(k, S, E, C, h, X, D)
+        for i in range(n):
+            if alive[i] and not _bounded(S[:, i]):
+                alive[i] = False
+                status[i] = STATUS_DIVERGED
+                if record and i == 0:
+                    trajectory[step + 1 :] = np.nan
+        if not alive.any():
             break
 
-    if status == STATUS_DIVERGED:
-        metrics[:] = np.nan
-        return status
-    for i in range(3):
-        metrics[RMS_ERR + i] = np.sqrt(metrics[RMS_ERR + i] / (n_samples + 1))
-        metrics[CORRECTION_IMPULSE + 3] += metrics[CORRECTION_IMPULSE + i]
-        metrics[FEEDFORWARD_IMPULSE + 3] += metrics[FEEDFORWARD_IMPULSE + i]
-    correction = metrics[CORRECTION_IMPULSE + 3]
-    metrics[TOTAL_IMPULSE] = correction + metrics[FEEDFORWARD_IMPULSE + 3]
-    metrics[IMPULSE_RATIO] = correction / metrics[TOTAL_IMPULSE]
-    return status
+    for i in range(n):
+        _finish(metrics[i], n_samples, alive[i])
+
+
+@jit
+def _control(p, k, d, S, T, i, m):
+    """Controller of lane i at a sample: feedforward (eq. 16) and impulse (eqs. 20-22).
+
+    Sets the held torque T[:, i], applies an instant impulse to the rates S[3:6, i], adds the
+    impulses to the sums in m, and returns (tau_ff, J_k) for recording.
+    """
+    ff_fy = -p[PAYLOAD_FORCE] if p[PAYLOAD_KNOWN] == 1.0 else 0.0
+    ff1, ff2, ff3 = inverse_dynamics(
+        k, d[3], d[4], d[5], d[6], d[7], d[8], d[9], d[10], d[11], 0.0, ff_fy
+    )
+    ff1 += p[DAMPING] * d[6]
+    ff2 += p[DAMPING + 1] * d[7]
+    ff3 += p[DAMPING + 2] * d[8]
+    lam = p[POSITION_GAIN]
+    j1 = p[ROTOR_INERTIA] * ((d[6] - S[3, i]) + lam * (d[3] - S[0, i]))
+    j2 = p[ROTOR_INERTIA + 1] * ((d[7] - S[4, i]) + lam * (d[4] - S[1, i]))
+    j3 = p[ROTOR_INERTIA + 2] * ((d[8] - S[5, i]) + lam * (d[5] - S[2, i]))
+    ts = p[SAMPLING_TIME]
+    for j, (ff, jk) in enumerate(((ff1, j1), (ff2, j2), (ff3, j3))):
+        m[CORRECTION_IMPULSE + j] += abs(jk)
+        m[FEEDFORWARD_IMPULSE + j] += abs(ff) * ts
+    if p[IMPULSE_MODE] == IMPULSE_HOLD:  # the torque J_k / Ts over the interval
+        T[0, i], T[1, i], T[2, i] = ff1 + j1 / ts, ff2 + j2 / ts, ff3 + j3 / ts
+    else:  # instant: the rates jump by M^-1 J_k, positions unchanged
+        dw1, dw2, dw3 = impulse_response(k, S[0, i], S[1, i], S[2, i], j1, j2, j3)
+        S[3, i] += dw1
+        S[4, i] += dw2
+        S[5, i] += dw3
+        T[0, i], T[1, i], T[2, i] = ff1, ff2, ff3
+    return np.array([ff1, ff2, ff3, j1, j2, j3])
+
+
+@jit
+def _finish(m, n_samples, ok):
+    if not ok:
+        m[:] = np.nan
+        return
+    for j in range(3):
+        m[RMS_ERR + j] = np.sqrt(m[RMS_ERR + j] / (n_samples + 1))
+    for first in (CORRECTION_IMPULSE, FEEDFORWARD_IMPULSE):
+        m[first + 3] = m[first] + m[first + 1] + m[first + 2]
+    correction = m[CORRECTION_IMPULSE + 3]
+    m[TOTAL_IMPULSE] = correction + m[FEEDFORWARD_IMPULSE + 3]
+    m[IMPULSE_RATIO] = correction / m[TOTAL_IMPULSE]
 
 
 @jit
@@ -222,8 +225,61 @@ def _bounded(state):
 
 
 @jit
+def simulate(params, metrics, trajectory):
+    """Run one case; fill metrics (N_METRICS,) and, if it has rows, trajectory (N+1, 25).
+
+    The case runs as lane 0 of a block of copies of itself, the code path every case takes in
+    `simulate_many`, so the results are the same bits. Returns STATUS_OK or STATUS_DIVERGED.
+    """
+    block = np.empty((LANES, params.shape[0]))
+    for i in range(LANES):
+        block[i] = params
+    out = np.empty((LANES, metrics.shape[0]))
+    status = np.empty(LANES, dtype=np.int64)
+    simulate_lanes(block, out, status, trajectory)
+    metrics[:] = out[0]
+    return status[0]
+
+
+@jit
 def simulate_many(params, metrics, status):
     """Run each row of params (n, N_PARAMS); fill metrics (n, N_METRICS) and status (n,)."""
-    no_trajectory = np.empty((0, 25))
-    for i in range(params.shape[0]):
-        status[i] = simulate(params[i], metrics[i], no_trajectory)
+    n = params.shape[0]
+    order, group = _groups(params)
+    block = np.empty((LANES, params.shape[1]))
+    out = np.empty((LANES, metrics.shape[1]))
+    codes = np.empty(LANES, dtype=np.int64)
+    no_trajectory = np.empty((0, N_TRAJECTORY_COLUMNS))
+    start = 0
+    while start < n:
+        stop = start + 1
+        while stop < n and stop - start < LANES and group[order[stop]] == group[order[start]]:
+            stop += 1
+        for lane in range(LANES):  # pad with copies of the last row: the same code path
+            block[lane] = params[order[min(start + lane, stop - 1)]]
+        simulate_lanes(block, out, codes, no_trajectory)
+        for lane in range(stop - start):
+            metrics[order[start + lane]] = out[lane]
+            status[order[start + lane]] = codes[lane]
+        start = stop
+
+
+@jit
+def _groups(params):
+    """A stable order of the rows that puts rows sharing the arm, N_SAMPLES and N_SUB
+    together, and each row's group number in that order."""
+    n = params.shape[0]
+    keys = np.empty((n, 15))
+    keys[:, :13] = params[:, LENGTH : LENGTH + 13]  # the arm block of the layout
+    keys[:, 13] = params[:, N_SAMPLES]
+    keys[:, 14] = params[:, N_SUB]
+    order = np.arange(n)
+    for column in range(14, -1, -1):  # lexicographic by stable sorts, last key first
+        order = order[np.argsort(keys[order, column], kind="mergesort")]
+    group = np.zeros(n, dtype=np.int64)
+    for r in range(1, n):
+        same = True
+        for column in range(15):
+            same = same and keys[order[r], column] == keys[order[r - 1], column]
+        group[order[r]] = group[order[r - 1]] + (0 if same else 1)
+    return order, group
