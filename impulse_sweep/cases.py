@@ -194,7 +194,7 @@ class CaseSpace:
                 flat[col] = axis.fields[col].to_numpy()[index]
         return resolve(pd.DataFrame({**columns, **flat}))
 
-    def check(self, block: int = 1_000_000) -> None:
+    def check(self, block: int = 65_536) -> None:
         """Check every case's cross-field rules and path; ConfigError names the first failure."""
         for start in range(0, self.n_cases, block):
             table = self.table(start, start + block)

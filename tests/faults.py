@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from impulse_sweep.core import layout
+from impulse_sweep.core import engine, layout
 from impulse_sweep.core.engine import simulate_many
 
 TRIGGER = 13.0  # payload.force (N) of the case that misbehaves
@@ -71,4 +71,6 @@ class SlowOnTrigger:
 
 def engine_state() -> tuple[int, int, int]:
     """(pid, compiled signatures, on-disk cache misses) of this process's engine kernel."""
-    return os.getpid(), len(simulate_many.overloads), sum(simulate_many.stats.cache_misses.values())
+    # simulate_many is plain Python around the jitted run_blocks, the kernel that compiles.
+    kernel = engine.run_blocks
+    return os.getpid(), len(kernel.overloads), sum(kernel.stats.cache_misses.values())

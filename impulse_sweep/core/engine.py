@@ -28,6 +28,7 @@ from .layout import (
     N_SAMPLES,
     N_SUB,
     N_TRAJECTORY_COLUMNS,
+    PATH_FIELDS,
     PAYLOAD_FORCE,
     PAYLOAD_KNOWN,
     PEAK_ERR,
@@ -111,6 +112,10 @@ def simulate_lanes(params, metrics, status, trajectory):
     D = np.empty((4, 6, n))
     desired = np.empty((n, 12))
     alive = np.ones(n, dtype=np.bool_)
+    same_path = True  # do all lanes follow one desired motion (path, timing, arm lengths)?
+    for i in range(1, n):
+        for field in PATH_FIELDS:
+            same_path = same_path and params[i, field] == params[0, field]
     for i in range(n):
         desired_state(params[i], 0.0, desired[i])
         S[:, i] = desired[i, 3:9]
@@ -121,7 +126,10 @@ def simulate_lanes(params, metrics, status, trajectory):
         for i in range(n):
             p = params[i]
             d = desired[i]
-            desired_state(p, step * ts[i], d)
+            if i > 0 and same_path:  # the same inputs give the same bits: compute once
+                d[:] = desired[0]
+            else:
+                desired_state(p, step * ts[i], d)
             pose = tip_pose(p[LENGTH], p[LENGTH + 1], p[LENGTH + 2], S[0, i], S[1, i], S[2, i])
             for j in range(3):
                 err = abs(d[j] - pose[j])
@@ -143,7 +151,8 @@ def simulate_lanes(params, metrics, status, trajectory):
         for i in range(n):
             ff_and_impulse = _control(params[i], k, desired[i], S, T, i, metrics[i])
             if record and i == 0:
-                trajectory[step, 19:25] = ff_and_impulse
+                for j in range(6):
+                    trajectory[step, 19 + j] = ff_and_impulse[j]
         for sub in range(n_sub):
             global_sub = step * n_sub + sub
             for i in range(n):  # the disturbance acts from its first substep on (spec 5)
@@ -197,7 +206,7 @@ def _control(p, k, d, S, T, i, m):
         S[4, i] += dw2
         S[5, i] += dw3
         T[0, i], T[1, i], T[2, i] = ff1, ff2, ff3
-    return np.array([ff1, ff2, ff3, j1, j2, j3])
+    return ff1, ff2, ff3, j1, j2, j3
 
 
 @jit
@@ -241,11 +250,23 @@ def simulate(params, metrics, trajectory):
     return status[0]
 
 
-@jit
 def simulate_many(params, metrics, status):
-    """Run each row of params (n, N_PARAMS); fill metrics (n, N_METRICS) and status (n,)."""
+    """Run each row of params (n, N_PARAMS); fill metrics (n, N_METRICS) and status (n,).
+
+    Rows sharing the arm, N_SAMPLES and N_SUB run LANES at a time; a group's last block is
+    padded with copies of its last row, so every case takes the same code path.
+    """
+    keys = np.column_stack([params[:, LENGTH : LENGTH + 13], params[:, [N_SAMPLES, N_SUB]]])
+    order = np.lexsort(keys.T[::-1])  # stable, by the arm first
+    ordered = keys[order]
+    group = np.concatenate([[0], np.cumsum(np.any(ordered[1:] != ordered[:-1], axis=1))])
+    run_blocks(params, order, group, metrics, status)
+
+
+@jit
+def run_blocks(params, order, group, metrics, status):
+    """simulate_many's loop: group[r] is the group of row order[r], non-decreasing in r."""
     n = params.shape[0]
-    order, group = _groups(params)
     block = np.empty((LANES, params.shape[1]))
     out = np.empty((LANES, metrics.shape[1]))
     codes = np.empty(LANES, dtype=np.int64)
@@ -253,7 +274,7 @@ def simulate_many(params, metrics, status):
     start = 0
     while start < n:
         stop = start + 1
-        while stop < n and stop - start < LANES and group[order[stop]] == group[order[start]]:
+        while stop < n and stop - start < LANES and group[stop] == group[start]:
             stop += 1
         for lane in range(LANES):  # pad with copies of the last row: the same code path
             block[lane] = params[order[min(start + lane, stop - 1)]]
@@ -262,24 +283,3 @@ def simulate_many(params, metrics, status):
             metrics[order[start + lane]] = out[lane]
             status[order[start + lane]] = codes[lane]
         start = stop
-
-
-@jit
-def _groups(params):
-    """A stable order of the rows that puts rows sharing the arm, N_SAMPLES and N_SUB
-    together, and each row's group number in that order."""
-    n = params.shape[0]
-    keys = np.empty((n, 15))
-    keys[:, :13] = params[:, LENGTH : LENGTH + 13]  # the arm block of the layout
-    keys[:, 13] = params[:, N_SAMPLES]
-    keys[:, 14] = params[:, N_SUB]
-    order = np.arange(n)
-    for column in range(14, -1, -1):  # lexicographic by stable sorts, last key first
-        order = order[np.argsort(keys[order, column], kind="mergesort")]
-    group = np.zeros(n, dtype=np.int64)
-    for r in range(1, n):
-        same = True
-        for column in range(15):
-            same = same and keys[order[r], column] == keys[order[r - 1], column]
-        group[order[r]] = group[order[r - 1]] + (0 if same else 1)
-    return order, group

@@ -33,6 +33,12 @@ DISTURBANCE_TORQUE = 36  # joint torques (N m)
 DISTURBANCE_FORCE = 39  # tip force (fx, fy) (N)
 N_PARAMS = 41
 
+# The fields the desired motion depends on (Section 2.4; the link lengths through the IK).
+PATH_FIELDS = (
+    LENGTH, LENGTH + 1, LENGTH + 2, START, START + 1, START + 2, END, END + 1, END + 2,
+    DURATION, PROFILE, ELBOW, SAMPLING_TIME,
+)  # fmt: skip
+
 PROFILE_QUINTIC = 0.0
 PROFILE_CUBIC = 1.0
 IMPULSE_INSTANT = 0.0
