@@ -184,9 +184,10 @@ def accelerations_lanes(k, X, E, C, out):
 
     k: constants of the arm (shared by every lane); X (6, n): q1..3, qd1..3 per lane;
     E (5, n): joint torques and tip force (fx, fy); C (3, n): joint damping; out (6, n): qd and
-    qdd. The same formulas as `joint_accelerations` and the helpers above, written out in one
-    call-free loop body (but for `sincos`, which is inlined), because only such a loop is
-    vectorized by LLVM; the tests hold the two forms equal.
+    qdd. The formulas of `joint_accelerations` and its helpers, written out in the loop body:
+    LLVM inlines only small calls (`sincos`, `solve_symmetric`) there, and a loop with a call
+    left in it, or tuples of tuples, is not vectorized (measured: 0.23 ms per paper case
+    written out, 0.44 ms through the helpers). The tests hold the two forms equal.
     """
     d11, d22, d33 = k[B11] + k[I1], k[B22] + k[I2], k[B33] + k[I3]
     b12, b13, b23 = k[B12], k[B13], k[B23]
@@ -215,16 +216,6 @@ def accelerations_lanes(k, X, E, C, out):
         r1 = tau1 - tau2 + l1 * (fy * c1 - fx * s1) - g1 * c1 - (p12 * w2 + p13 * w3)
         r2 = tau2 - tau3 + l2 * (fy * c2 - fx * s2) - g2 * c2 - (-p12 * w1 + p23 * w3)
         r3 = tau3 + l3 * (fy * c3 - fx * s3) - g3 * c3 - (-p13 * w1 - p23 * w2)
-        # D add = r by cofactors, then qdd = L^-1 add.
-        A11 = d22 * d33 - d23 * d23
-        A12 = d13 * d23 - d12 * d33
-        A13 = d12 * d23 - d13 * d22
-        A22 = d11 * d33 - d13 * d13
-        A23 = d12 * d13 - d11 * d23
-        A33 = d11 * d22 - d12 * d12
-        inv_det = 1.0 / (d11 * A11 + d12 * A12 + d13 * A13)
-        add1 = (A11 * r1 + A12 * r2 + A13 * r3) * inv_det
-        add2 = (A12 * r1 + A22 * r2 + A23 * r3) * inv_det
-        add3 = (A13 * r1 + A23 * r2 + A33 * r3) * inv_det
+        add1, add2, add3 = solve_symmetric((d11, d12, d13, d22, d23, d33), r1, r2, r3)
         out[0, i], out[1, i], out[2, i] = qd1, qd2, qd3
         out[3, i], out[4, i], out[5, i] = add1, add2 - add1, add3 - add2
