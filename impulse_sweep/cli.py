@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import shlex
 import sys
 import time
@@ -214,7 +215,8 @@ def simulate(
         except OSError as error:
             raise RunError(f"--out {out}: cannot write ({error})") from None
     if json_:
-        typer.echo(json.dumps({"case_id": case, "status": result.status, **result.metrics}))
+        metrics = {k: v if math.isfinite(v) else None for k, v in result.metrics.items()}
+        typer.echo(json.dumps({"case_id": case, "status": result.status, **metrics}))  # NaN: null
         return
     typer.echo(f"case {case} of {config}: {result.status}")
     for name, value in result.metrics.items():

@@ -101,3 +101,11 @@ def test_set_replaces_a_whole_sweep_group():
     )
     assert list(loaded.sweep.zip) == ["payload.force", "payload.known"]
     assert len(load_space(PAPER, ["sweep.grid={damping.K: [0, 1]}"])) == 2
+
+
+def test_simulate_json_of_a_diverged_case_is_valid_json_with_nulls():
+    # Rotor inertias ten times the link inertias overshoot every correction: the case diverges.
+    result = invoke("simulate", PAPER, "--json", "--set", "controller.rotor_inertia=[10, 6, 1]")
+    assert result.exit_code == 0, result.output
+    parsed = json.loads(result.output, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
+    assert parsed["status"] == "diverged" and parsed["peak_err_x"] is None
