@@ -150,6 +150,33 @@ def _axis(config: Config, raw: Mapping, source: str, group: str, specs: dict) ->
     return Axis(tuple(specs), pd.DataFrame(labels), pd.DataFrame(fields))
 
 
+def _count(config: Config, source: str) -> int:
+    """The number of cases, from the axes' lengths alone (before any value is validated)."""
+    lengths = {}
+    for group in ("grid", "zip"):
+        for path, spec in getattr(config.sweep, group).items():
+            lengths[group, path] = cfg.axis_length(spec, f"{source}: sweep.{group}.{path}")
+    zipped = {path: n for (group, path), n in lengths.items() if group == "zip"}
+    if len(set(zipped.values())) > 1:
+        raise ConfigError(f"{source}: sweep.zip: axes must have equal lengths, got {zipped}")
+    grid = [n for (group, _), n in lengths.items() if group == "grid"]
+    return math.prod(grid) * (next(iter(zipped.values())) if zipped else 1)
+
+
+def _refuse_overlaps(axes: list[Axis], source: str) -> None:
+    """Two axes that set one field (damping.K and damping.K3): the later would silently win."""
+    owner: dict[str, str] = {}
+    for axis in axes:
+        for path in axis.paths:
+            for column in columns_of(path):
+                if column in owner:
+                    raise ConfigError(
+                        f"{source}: sweep: {owner[column]} and {path} both set {column}; "
+                        "sweep it once"
+                    )
+                owner[column] = path
+
+
 class CaseSpace:
     """The numbered cases of a config: the base case crossed with the sweep's axes."""
 
@@ -158,18 +185,19 @@ class CaseSpace:
         self.source = source
         self.base = flatten(config)
         grid = config.sweep.grid
+        self.n_cases = _count(config, source)
+        if self.n_cases > max_cases:
+            raise ConfigError(
+                f"{source}: sweep: {self.n_cases:,} cases is more than {max_cases:,}; "
+                "pass --max-cases to allow it"
+            )
         self.axes = [
             _axis(config, raw, source, "grid", {path: spec}) for path, spec in grid.items()
         ]
         if config.sweep.zip:
             self.axes.append(_axis(config, raw, source, "zip", config.sweep.zip))
         self.swept = [p for axis in self.axes for p in axis.paths]
-        self.n_cases = math.prod(len(axis) for axis in self.axes)
-        if self.n_cases > max_cases:
-            raise ConfigError(
-                f"{source}: sweep: {self.n_cases:,} cases is more than {max_cases:,}; "
-                "pass --max-cases to allow it"
-            )
+        _refuse_overlaps(self.axes, source)
         strides = np.cumprod([1] + [len(axis) for axis in reversed(self.axes)])[::-1]
         self._strides = strides[1:]
 

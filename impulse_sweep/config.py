@@ -400,22 +400,36 @@ def _refuse_swept(config: Config, path: str, source: str) -> None:
                 )
 
 
+def axis_length(spec: Any, where: str) -> int:
+    """How many values an axis spec stands for, without building them (a huge axis is cheap)."""
+    if isinstance(spec, list):
+        return len(spec)
+    if isinstance(spec, Range):
+        a, b, step = spec.range
+        count = (b - a) / step if step != 0 else -1.0
+        if count < 0:
+            raise ConfigError(f"{where}: range [a, b, step] needs a step that goes from a to b")
+        if not math.isfinite(count) or count > 1e15:
+            raise ConfigError(f"{where}: range [a, b, step] has more than 10^15 points")
+        return math.floor(count + 1e-9) + 1
+    n = (spec.linspace if isinstance(spec, Linspace) else spec.logspace)[2]
+    if n != int(n) or n < 1:
+        raise ConfigError(f"{where}: the number of points must be a whole number >= 1, got {n}")
+    return int(n)
+
+
 def axis_values(spec: Any, where: str) -> list:
     """The list of values an axis spec stands for (list, linspace, logspace or range)."""
     import numpy as np
 
+    n = axis_length(spec, where)
     if isinstance(spec, list):
         return spec
     if isinstance(spec, Range):
-        a, b, step = spec.range
-        if step == 0 or (b - a) / step < 0:
-            raise ConfigError(f"{where}: range [a, b, step] needs a step that goes from a to b")
-        n = math.floor((b - a) / step + 1e-9) + 1
+        a, _, step = spec.range
         return [a + i * step for i in range(n)]
-    a, b, n = spec.linspace if isinstance(spec, Linspace) else spec.logspace
-    if n != int(n) or n < 1:
-        raise ConfigError(f"{where}: the number of points must be a whole number >= 1, got {n}")
-    values = np.linspace(a, b, int(n))
+    a, b, _ = spec.linspace if isinstance(spec, Linspace) else spec.logspace
+    values = np.linspace(a, b, n)
     if isinstance(spec, Logspace):
         values = 10.0**values
     return values.tolist()

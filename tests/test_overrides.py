@@ -109,3 +109,27 @@ def test_simulate_json_of_a_diverged_case_is_valid_json_with_nulls():
     assert result.exit_code == 0, result.output
     parsed = json.loads(result.output, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
     assert parsed["status"] == "diverged" and parsed["peak_err_x"] is None
+
+
+@pytest.mark.parametrize(
+    ("axis", "says"),
+    [
+        ("{linspace: [0, 1, 1.0e300]}", "--max-cases"),
+        ("{logspace: [0, 1, 20000000]}", "--max-cases"),
+        ("{range: [0, 1.0e300, 1.0e-300]}", "more than 10^15 points"),
+    ],
+)
+def test_a_huge_axis_is_refused_before_its_values_are_built(axis, says):
+    # A typo in a point count must cost seconds: the count is checked from the spec alone.
+    result = invoke("validate", PAPER, "--set", f"sweep.grid.damping.K={axis}")
+    assert result.exit_code == 2 and says in result.output
+    assert "Traceback" not in result.output
+
+
+def test_two_axes_setting_one_field_are_refused():
+    # damping.K sets K3 too: the later axis would silently overwrite the earlier one.
+    result = invoke(
+        "validate", PAPER, "--set", "sweep={grid: {damping.K3: [5, 6], damping.K: [0, 1]}}"
+    )
+    assert result.exit_code == 2
+    assert "damping.K3 and damping.K both set K3" in result.output
