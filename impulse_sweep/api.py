@@ -32,7 +32,7 @@ def load_case(path: str | Path, case: int = 0, overrides: Sequence[str] = ()) ->
     """
     source = str(path)
     settings = config.parse_overrides(overrides, source)
-    shapes_sweep = [s for s in settings if s[0] == "sweep" or s[0].startswith(config.SWEEP_GROUPS)]
+    shapes_sweep = [s for s in settings if config.shapes_sweep(s[0])]
     loaded, raw = config.load(Path(path))
     loaded, raw = config.apply(loaded, raw, shapes_sweep, source)
     space = expand(loaded, raw, source)  # the whole sweep checked, as for `run`

@@ -183,6 +183,11 @@ SWEEP_GROUPS = ("sweep.grid.", "sweep.zip.")  # --set sweep.grid.damping.K=[0, 1
 SET_ONLY_PATHS += ("sweep.grid", "sweep.zip")  # --set sweep.zip={} replaces a whole group
 
 
+def shapes_sweep(path: str) -> bool:
+    """Does a --set of this path change the sweep (its axes) rather than the base config?"""
+    return path in ("sweep", "sweep.grid", "sweep.zip") or path.startswith(SWEEP_GROUPS)
+
+
 def split_path(path: str) -> tuple[str, int | None]:
     """'damping.K3' -> ('damping.K', 2); 'damping.K' -> ('damping.K', None).
 
@@ -387,7 +392,7 @@ def apply(
 
 def _refuse_swept(config: Config, path: str, source: str) -> None:
     """A --set on a path the sweep also sets would be silently overridden: refuse it."""
-    if path in SET_ONLY_PATHS or path.startswith(SWEEP_GROUPS):
+    if path in SET_ONLY_PATHS or shapes_sweep(path):
         return
     base = split_path(path)[0]
     for group in ("grid", "zip"):

@@ -78,6 +78,19 @@ class Results:
         return [label_column(p) for p in paths if label_column(p) in self.cases.columns]
 
 
+def read_table(path: Path, columns: Sequence[str], what: str) -> pd.DataFrame:
+    """A Parquet file that must hold `columns`; ConfigError naming it when it is not `what`."""
+    try:
+        frame = pd.read_parquet(path)
+    except (OSError, ValueError, pa.ArrowException) as error:
+        raise ConfigError(f"{path}: unreadable Parquet ({error})") from None
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        shown = ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else "")
+        raise ConfigError(f"{path}: not {what} (missing columns {shown})")
+    return frame
+
+
 def load_results(path: str | Path) -> Results:
     """Read a results directory of `impulse-sweep run`.
 
@@ -110,13 +123,7 @@ def load_results(path: str | Path) -> Results:
     cases_path = path / CASES_FILE
     if not cases_path.is_file():
         raise ConfigError(f"{path}: no {CASES_FILE}, although the manifest says complete")
-    try:
-        cases = pd.read_parquet(cases_path)
-    except (OSError, ValueError, pa.ArrowException) as error:
-        raise ConfigError(f"{cases_path}: unreadable Parquet ({error})") from None
-    missing = [c for c in ("case_id", "status") if c not in cases.columns]
-    if missing:
-        raise ConfigError(f"{cases_path}: not a cases table (no column {', '.join(missing)})")
+    cases = read_table(cases_path, ("case_id", "status"), "a cases table")
     config: dict = {}
     if (path / CONFIG_FILE).is_file():
         try:
@@ -950,7 +957,7 @@ def config_runs(
 
     for text in compare:
         key = cfg.parse_override(text)[0]
-        if key == "sweep" or key.startswith(cfg.SWEEP_GROUPS):
+        if cfg.shapes_sweep(key):
             raise ConfigError(f"--compare {text}: takes a config field, not a sweep axis")
     base = load_case(config, case, sets)
     spaces = [base] + [load_case(config, case, [*sets, text]) for text in compare]
@@ -982,7 +989,7 @@ def load_space_paths(config: str | Path, sets: Sequence[str]) -> list[str]:
 def _set_paths(sets: Sequence[str]) -> list[str | None]:
     """The field path of each --set (None for one that shapes the sweep)."""
     keys = [cfg.parse_override(text)[0] for text in sets]
-    return [None if k == "sweep" or k.startswith(cfg.SWEEP_GROUPS) else k for k in keys]
+    return [None if cfg.shapes_sweep(k) else k for k in keys]
 
 
 def file_runs(path: str | Path) -> CaseRuns:
@@ -990,16 +997,7 @@ def file_runs(path: str | Path) -> CaseRuns:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such trajectory file")
-    try:
-        frame = pd.read_parquet(path)
-    except (OSError, ValueError, pa.ArrowException) as error:
-        raise ConfigError(f"{path}: unreadable Parquet ({error})") from None
-    missing = [c for c in TRAJECTORY_COLUMNS if c not in frame.columns]
-    if missing:
-        raise ConfigError(
-            f"{path}: not a trajectory file of `impulse-sweep simulate --out` "
-            f"(missing columns {', '.join(missing[:6])}{', ...' if len(missing) > 6 else ''})"
-        )
+    frame = read_table(path, TRAJECTORY_COLUMNS, "a trajectory file of `simulate --out`")
     return CaseRuns(path.stem, None, [Run("actual", frame)], path.name, None)
 
 

@@ -133,3 +133,9 @@ def test_two_axes_setting_one_field_are_refused():
     )
     assert result.exit_code == 2
     assert "damping.K3 and damping.K both set K3" in result.output
+
+
+def test_load_case_numbers_the_cases_of_a_replaced_sweep_group():
+    # --set sweep.grid={...} reshapes the sweep that --case numbers, as sweep=... does.
+    pinned = load_case(PAPER, 1, [*SHORT, "sweep.grid={payload.force: [0, 7]}"]).table()
+    assert pinned["payload_force"].iloc[0] == 7.0 and len(pinned) == 1
