@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import yaml
 
@@ -429,20 +430,50 @@ def _dask_client(scheduler: str | None, jobs: int) -> Iterator[None]:
 
 
 def merge(out_dir: Path) -> dict[str, int]:
-    """Merge parts/ into cases.parquet (sorted by case_id, a row group per part); count status."""
+    """Merge parts/ into cases.parquet, sorted by case_id; count the statuses.
+
+    When the parts hold disjoint, ordered case_id ranges (every run that was not resumed with
+    another chunk size), they are streamed into the file one row group each, so the parent
+    never holds more than a part. Otherwise (a resumed run, or a merge killed halfway that
+    left parts beside cases.parquet) everything is read, deduplicated and sorted in memory.
+    """
     files = sorted((out_dir / PARTS_DIR).glob("part-*.parquet"))
-    tables = [pq.read_table(f) for f in files]
     if (out_dir / CASES_FILE).exists():
-        tables.insert(0, pq.read_table(out_dir / CASES_FILE))
-    table = pa.concat_tables(tables, promote_options="default") if tables else None
-    if table is not None:
+        files.insert(0, out_dir / CASES_FILE)
+    if not files:
+        shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
+        return {name: 0 for name in ("ok", "diverged", "error")}
+    ids = [pq.read_table(f, columns=["case_id"])["case_id"].to_numpy() for f in files]
+    order = np.argsort([i.min() for i in ids], kind="stable")
+    files, ids = [files[i] for i in order], [ids[i] for i in order]
+    schema = pq.read_schema(files[0])
+    streamable = (
+        all(np.all(np.diff(i) > 0) for i in ids)
+        and all(a.max() < b.min() for a, b in zip(ids, ids[1:], strict=False))
+        and all(pq.read_schema(f).equals(schema) for f in files)
+    )
+    counts = dict.fromkeys(("ok", "diverged", "error"), 0)
+
+    def count(table: pa.Table) -> None:
+        for name in counts:
+            counts[name] += int(pc.sum(pc.equal(table["status"], name)).as_py() or 0)
+
+    def stream(tmp: Path) -> None:
+        with pq.ParquetWriter(tmp, schema) as writer:
+            for f in files:
+                table = pq.read_table(f)
+                count(table)
+                writer.write_table(table)
+
+    def in_memory(tmp: Path) -> None:
+        table = pa.concat_tables([pq.read_table(f) for f in files], promote_options="default")
         # A case found twice (a run killed between writing cases.parquet and removing parts/)
         # has the same values both times: cases are deterministic. Keep one, sorted by case_id.
         _, first = np.unique(table["case_id"].to_numpy(), return_index=True)
         table = table.take(first)
-        _atomic_write(
-            out_dir / CASES_FILE, lambda tmp: pq.write_table(table, tmp, row_group_size=65536)
-        )
+        count(table)
+        pq.write_table(table, tmp, row_group_size=65536)
+
+    _atomic_write(out_dir / CASES_FILE, stream if streamable else in_memory)
     shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
-    status = table["status"].to_pylist() if table is not None else []
-    return {name: status.count(name) for name in ("ok", "diverged", "error")}
+    return counts
