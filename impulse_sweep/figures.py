@@ -127,7 +127,7 @@ def load_results(path: str | Path) -> Results:
     config: dict = {}
     if (path / CONFIG_FILE).is_file():
         try:
-            loaded = yaml.safe_load((path / CONFIG_FILE).read_text())
+            loaded = cfg.load_yaml((path / CONFIG_FILE).read_text())
         except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
             raise ConfigError(f"{path / CONFIG_FILE}: unreadable ({error})") from None
         config = loaded if isinstance(loaded, dict) else {}
@@ -248,7 +248,7 @@ def parse_where(text: str) -> tuple[str, Any]:
     if not sep or not column:
         raise ConfigError(f"--where {text!r}: expected COL=VALUE (a column or config path)")
     try:
-        return column, yaml.safe_load(value)
+        return column, cfg.load_yaml(value)
     except yaml.YAMLError:
         raise ConfigError(f"--where {text!r}: the value is not valid YAML") from None
 
