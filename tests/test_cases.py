@@ -11,7 +11,6 @@ import itertools
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -297,15 +296,28 @@ def test_a_per_case_rule_names_the_first_failing_case():
     assert "0.003" in str(error.value)
 
 
-def test_a_huge_sweep_is_counted_without_building_its_cases():
+def test_a_huge_sweep_is_counted_without_building_its_cases(monkeypatch):
     grid = {p: {"linspace": [0.0, 1.0, 100]} for p in ("damping.K1", "damping.K2", "payload.force")}
     raw = {**BASE, "sweep": {"grid": grid}}
-    start = time.perf_counter()
-    space = CaseSpace(cfg.validate(raw, "t.yaml"), raw, "t.yaml", max_cases=10**9)
+    validated = []
+    real = cfg.validate
+    monkeypatch.setattr(cfg, "validate", lambda *a: validated.append(1) or real(*a))
+    space = CaseSpace(real(raw, "t.yaml"), raw, "t.yaml", max_cases=10**9)
     assert len(space) == 10**6
+    assert len(validated) == 300  # each axis value once, never a case
     last = space.cases(np.array([10**6 - 1]))
     assert last[["K1", "K2", "payload_force"]].iloc[0].tolist() == [1.0, 1.0, 1.0]
-    assert time.perf_counter() - start < 5.0
+
+
+def test_a_sweep_over_the_limit_is_refused_before_any_axis_value_is_validated(monkeypatch):
+    grid = {
+        p: {"linspace": [0.0, 1.0, 1000]} for p in ("damping.K1", "damping.K2", "payload.force")
+    }
+    raw = {**BASE, "sweep": {"grid": grid}}
+    config = cfg.validate(raw, "t.yaml")
+    monkeypatch.setattr(cfg, "validate", lambda *a: pytest.fail("an axis value was validated"))
+    with pytest.raises(cfg.ConfigError, match="1,000,000,000 cases"):
+        CaseSpace(config, raw, "t.yaml")
 
 
 def test_case_ids_keys_are_distinct_and_independent_of_position():

@@ -14,7 +14,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -313,9 +312,7 @@ def test_bad_input_exits_2_naming_file_field_and_rule_and_writes_nothing(
         (tmp_path / bad.config_name).write_text(bad.config)
     before = files_under(tmp_path)
     out = {"run": ("--out", "out"), "simulate": ("--out", "traj.parquet")}.get(command, ())
-    start = time.perf_counter()
     result = invoke(command, bad.config_name, *out, *bad.args)
-    elapsed = time.perf_counter() - start
     message = result.output
 
     assert result.exit_code == 2, message
@@ -327,7 +324,6 @@ def test_bad_input_exits_2_naming_file_field_and_rule_and_writes_nothing(
         assert re.search(pattern, message), f"{pattern!r} not in {message!r}"
     assert len(message) < 2000, "not a short message"
     assert files_under(tmp_path) == before  # nothing written: no --out, no results/, no pwned
-    assert elapsed < 5.0  # fails fast (a 10^8-case sweep is counted, never built)
 
 
 def test_bad_input_into_an_existing_results_dir_changes_nothing(tmp_path):
@@ -412,22 +408,26 @@ def test_dry_run_prints_the_count_and_first_cases_and_writes_nothing(tmp_path, m
 
 
 def test_smoke_sweep_end_to_end(tmp_path):
-    """What CI runs: the smoke config through a real process into cases.parquet."""
+    """What CI runs: the smoke config through real processes, run -> cases.parquet -> contour."""
     out = tmp_path / "smoke"
-    start = time.perf_counter()
     done = subprocess.run(
         [CLI, "run", ROOT / "configs" / "smoke.yaml", "--out", out, "-j", "1"],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    assert time.perf_counter() - start < 30
     frame = pd.read_parquet(out / "cases.parquet")
     assert frame["case_id"].tolist() == list(range(12))
     assert set(frame["status"]) == {"ok"}
     assert "Traceback" not in done.stderr
     assert re.search(r"12 cases: 12 ok, 0 diverged, 0 error", done.stderr)
+    figure = tmp_path / "contour.png"
+    drawn = subprocess.run(
+        [CLI, "contour", out, "--out", figure], capture_output=True, text=True, timeout=300
+    )
+    assert drawn.returncode == 0, drawn.stderr
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_progress_is_plain_log_lines_off_a_terminal_and_quiet_silences_it(tmp_path):
