@@ -61,39 +61,13 @@ def columns_of(path: str) -> tuple[str, ...]:
     return columns if component is None else (columns[component],)
 
 
-FLAT_COLUMNS = tuple(col for path in cfg.VECTOR_SIZES for col in columns_of(path))
-
-
 def flatten(config: Config) -> dict[str, Any]:
     """The config's base case as flat fields; unset defaults (t_end, rotor inertia, K/C) NaN."""
-    arm = config.arm_spec()
-    values = {
-        "arm.length": arm.length,
-        "arm.centroid": arm.centroid,
-        "arm.mass": arm.mass,
-        "arm.inertia": arm.inertia,
-        "arm.gravity": arm.gravity,
-        "trajectory.start": config.trajectory.start,
-        "trajectory.end": config.trajectory.end,
-        "trajectory.duration": config.trajectory.duration,
-        "trajectory.profile": config.trajectory.profile,
-        "trajectory.elbow": config.trajectory.elbow,
-        "simulation.sampling_time": config.simulation.sampling_time,
-        "simulation.t_end": config.simulation.t_end,
-        "simulation.max_step": config.simulation.max_step,
-        "controller.rotor_inertia": config.controller.rotor_inertia,
-        "controller.position_gain": config.controller.position_gain,
-        "controller.impulse_mode": config.controller.impulse_mode,
-        "damping.K": config.damping.K,
-        "damping.C": config.damping.C,
-        "payload.force": config.payload.force,
-        "payload.known": config.payload.known,
-        "disturbance.time": config.disturbance.time,
-        "disturbance.torque": config.disturbance.torque,
-        "disturbance.force": config.disturbance.force,
-    }
+    sections = {"arm": config.arm_spec()}  # a preset resolved to its values
     flat: dict[str, Any] = {}
-    for path, value in values.items():
+    for path in cfg.VECTOR_SIZES:  # every leaf of the schema
+        section, field = path.split(".")
+        value = getattr(sections.get(section) or getattr(config, section), field)
         columns = columns_of(path)
         if len(columns) == 1:
             flat[columns[0]] = np.nan if value is None else value
