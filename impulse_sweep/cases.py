@@ -178,6 +178,11 @@ class CaseSpace:
     def __len__(self) -> int:
         return self.n_cases
 
+    @property
+    def swept_columns(self) -> list[str]:
+        """The case-table column of each swept path, in sweep order."""
+        return [label_column(p) for p in self.swept]
+
     def table(self, start: int = 0, stop: int | None = None) -> pd.DataFrame:
         """Cases start..stop-1 (see `cases`)."""
         stop = self.n_cases if stop is None else min(stop, self.n_cases)

@@ -111,7 +111,7 @@ def run(
     out = out or Path("results") / space.config.name
     if dry_run:
         typer.echo(f"{config}: {space.n_cases} cases (dry run, nothing written)")
-        typer.echo(space.table(0, 10)[["case_id", *_swept_columns(space)]].to_string(index=False))
+        typer.echo(space.table(0, 10)[["case_id", *space.swept_columns]].to_string(index=False))
         return
     command = shlex.join(["impulse-sweep", *sys.argv[1:]])
     with _progress(quiet) as progress:
@@ -135,12 +135,6 @@ def run(
         )
     if summary.errored:
         raise typer.Exit(code=1)
-
-
-def _swept_columns(space) -> list[str]:
-    from .cases import label_column
-
-    return [label_column(p) for p in space.swept]
 
 
 class _progress:

@@ -198,7 +198,7 @@ def _is_numeric(series: pd.Series) -> bool:
     return pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series)
 
 
-def _hashable(series: pd.Series) -> pd.Series:
+def hashable(series: pd.Series) -> pd.Series:
     """List-valued columns (a swept vector) as tuples, so they can be grouped and compared."""
     if series.dtype != object:
         return series
@@ -236,7 +236,7 @@ def resolve_column(cases: pd.DataFrame, name: str, what: str = "column") -> str:
 def _same(a: pd.Series, b: pd.Series) -> bool:
     if _is_numeric(a) and _is_numeric(b):
         return bool(np.isclose(a, b, rtol=RTOL, atol=ATOL, equal_nan=True).all())
-    return bool((_hashable(a) == _hashable(b)).all())
+    return bool((hashable(a) == hashable(b)).all())
 
 
 # --- Slices (--where COL=VALUE) --------------------------------------------------------------
@@ -272,7 +272,7 @@ def _matches(series: pd.Series, value: Any, text: str) -> np.ndarray:
 
 
 def _values_text(series: pd.Series, limit: int = 12) -> str:
-    values = pd.unique(_hashable(series))
+    values = pd.unique(hashable(series))
     try:
         values = sorted(values)
     except TypeError:
@@ -372,7 +372,7 @@ def _varying(frame: pd.DataFrame, by: list[str], candidates: list[str]) -> list[
     for column in candidates:
         if column in by:
             continue
-        counts = _hashable(frame[column]).groupby(keys).nunique(dropna=False)
+        counts = hashable(frame[column]).groupby(keys).nunique(dropna=False)
         if len(counts) and counts.max() > 1:
             found.append(column)
     return found
@@ -409,7 +409,7 @@ def contour_grid(
         shown = swept or varying
         listing = "; ".join(f"{c} ({_values_text(frame[c])})" for c in shown)
         first = shown[0]
-        example = _fmt_value(_hashable(frame[first]).iloc[0])
+        example = _fmt_value(hashable(frame[first]).iloc[0])
         raise ConfigError(
             f"{results.path}: besides x = {x_column} and y = {y_column}, the cases vary in: "
             f"{listing}. Pick a slice with --where, e.g. --where {first}={example}"
@@ -710,7 +710,7 @@ def table2(results: Results, *, where: Sequence[str] = (), all_rows: bool = Fals
     table = frame[[*leading, "case_id", *ident]].rename(columns={"case_id": "case"})
     for col in ident:
         if table[col].dtype == object:  # a swept vector: show it as [a, b, c]
-            table[col] = _hashable(table[col]).map(_fmt_value)
+            table[col] = hashable(table[col]).map(_fmt_value)
     for header, metric in TABLE2_COLUMNS.items():
         table[header] = frame[metric].to_numpy(float)
     table["status"] = frame["status"].astype(str).to_numpy()

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from .config import ConfigError
-from .figures import ATOL, PAPER_K, PAPER_SAMPLING_TIME, RTOL, TABLE2_COLUMNS, Results, _hashable
+from .figures import ATOL, PAPER_K, PAPER_SAMPLING_TIME, RTOL, TABLE2_COLUMNS, Results, hashable
 
 # Table 2 of the paper, rows 1*-4*, columns as TABLE2_COLUMNS.
 PAPER_TABLE2 = pd.DataFrame(
@@ -45,7 +45,7 @@ def rank_variants(results: Results) -> pd.DataFrame:
     )
     at_ts = np.isclose(cases["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
     table = cases[uniform & at_ts].copy()
-    keys = {c: _hashable(table[c]) for c in variant}
+    keys = {c: hashable(table[c]) for c in variant}
     paper = PAPER_TABLE2[list(METRICS)].to_numpy()
     rows = []
     groups = table.groupby(list(keys.values()), sort=False) if variant else [((), table)]

@@ -36,7 +36,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import yaml
 
-from .cases import CaseSpace, case_keys, label_column, params_of
+from .cases import CaseSpace, case_keys, params_of
 from .config import ConfigError
 from .core import layout
 from .core.engine import simulate_many
@@ -119,7 +119,7 @@ def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel | None = Non
 
 
 def result_frame(space, table, params, metrics, status, messages, wall) -> pd.DataFrame:
-    labels = [label_column(p) for p in space.swept]
+    labels = space.swept_columns
     out = {"case_id": table["case_id"].to_numpy(), "case_key": case_keys(params)}
     out.update({col: table[col] for col in labels if col not in PARAMETER_COLUMNS})
     out.update({col: table[col] for col in PARAMETER_COLUMNS})
