@@ -55,7 +55,7 @@ PARAMETER_COLUMNS = (
 Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 # With the default --jobs, a sweep estimated below IN_PROCESS_SECONDS of single-core work runs
 # in the calling process: starting workers (Python, Numba's cache) costs about that much.
-SECONDS_PER_STEP = 2e-7  # one RK4 step of one case, about 4 x 50 ns (docs/performance.md)
+SECONDS_PER_STEP = 1.2e-7  # one RK4 step of a case, all included (`make bench`: 117 ns)
 IN_PROCESS_SECONDS = 2.0
 
 

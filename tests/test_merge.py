@@ -1,4 +1,5 @@
-"""Merging parts into cases.parquet: streamed when the parts are ordered ranges, else sorted.
+"""Merging parts into cases.parquet (streamed when the parts are ordered ranges, else sorted),
+and where the chunks run (in-process for a small sweep with the default --jobs).
 
 Specification: sweep-runner issue section 2 (parts merged into one cases.parquet, one row per
 case, sorted by case_id) and speed issue section 2 (memory stays flat: the usual merge streams
@@ -8,6 +9,7 @@ part by part instead of holding every row).
 from __future__ import annotations
 
 import pyarrow.parquet as pq
+import pytest
 
 from impulse_sweep import load_space, runner
 
@@ -39,3 +41,22 @@ def test_streamed_and_sorted_merges_give_the_same_file(tmp_path, monkeypatch):
     b = pq.read_table(resumed / "cases.parquet").drop(["wall_time_s"])
     assert a.column("case_id").to_pylist() == list(range(10))
     assert a.equals(b)
+
+
+class _Pool(Exception):
+    pass
+
+
+def _no_pool(*args, **kwargs):
+    raise _Pool
+
+
+def test_a_small_sweep_with_the_default_jobs_runs_in_process(tmp_path, monkeypatch):
+    # Starting workers costs about 2 s; a sweep of less work than that runs where it is called,
+    # even split into many chunks. An explicit -j N still gets its N workers.
+    space = load_space("configs/paper.yaml", [*SHORT, SWEEP])
+    monkeypatch.setattr(runner, "_parallel", _no_pool)
+    summary = runner.run(space, tmp_path / "auto", chunk_size=1)
+    assert summary.counts["ok"] == 10
+    with pytest.raises(_Pool):
+        runner.run(space, tmp_path / "explicit", jobs=2, chunk_size=1)
