@@ -26,10 +26,7 @@ from pydantic import (
 )
 
 from .arm import PRESETS
-
-
-class ConfigError(ValueError):
-    """A bad config or command-line input; the message names the file, the field and the rule."""
+from .errors import ConfigError
 
 
 def _broadcast(n: int):

@@ -37,9 +37,9 @@ import pyarrow.parquet as pq
 import yaml
 
 from .cases import CaseSpace, case_keys, params_of
-from .config import ConfigError
 from .core import layout
 from .core.engine import simulate_many
+from .errors import ConfigError, RunError
 
 CASES_FILE = "cases.parquet"
 MANIFEST_FILE = "manifest.json"
@@ -57,10 +57,6 @@ Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 # in the calling process: starting workers (Python, Numba's cache) costs about that much.
 SECONDS_PER_STEP = 1.2e-7  # one RK4 step of a case, all included (`make bench`: 117 ns)
 IN_PROCESS_SECONDS = 2.0
-
-
-class RunError(RuntimeError):
-    """A run that cannot start or go on (busy or foreign directory, unwritable disk)."""
 
 
 @dataclass
