@@ -1,7 +1,9 @@
 """The `impulse-sweep` command: a thin layer over the library (config -> cases -> run -> figures).
 
 Every bad input exits with code 2 and a one-paragraph message naming the file and field,
-without a traceback (unless --debug); a run whose cases errored exits with 1.
+without a traceback (unless --debug); a run whose cases errored exits with 1. The library's
+messages name a bad argument by its parameter ("where 'x=1': ..."); the command shows it as its
+option ("--where 'x=1': ...").
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import math
 import shlex
 import sys
 import time
+import typing
 from pathlib import Path
 from typing import Annotated
 
@@ -19,8 +22,7 @@ import typer
 
 from .api import load_space
 from .cases import MAX_CASES
-from .config import ConfigError
-from .runner import RunError
+from .errors import ConfigError, InputError, OutputError, RunError
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -48,6 +50,26 @@ def main(
     _state["debug"] = debug
 
 
+def _options(command) -> dict[str, str]:
+    """The options of a command by parameter name: {'where': '--where', 'format': '--format'}."""
+    options = {}
+    for name, hint in typing.get_type_hints(command, include_extras=True).items():
+        for info in getattr(hint, "__metadata__", ()):
+            if isinstance(info, typer.models.OptionInfo):
+                decls = [info.default, *info.param_decls]
+                flags = [d for d in decls if isinstance(d, str) and d.startswith("--")]
+                options[name.rstrip("_")] = flags[0] if flags else "--" + name.replace("_", "-")
+    return options
+
+
+def _message(error: Exception, command) -> str:
+    """The error's message, a leading parameter name ('where ...') shown as its option."""
+    text = str(error)
+    name, space, rest = text.partition(" ")
+    flag = _options(command).get(name) if space else None
+    return f"{flag} {rest}" if flag else text
+
+
 def handles_errors(command):
     """Turn library errors into a message and exit code 2 (a traceback only with --debug)."""
 
@@ -55,10 +77,10 @@ def handles_errors(command):
     def wrapper(*args, **kwargs):
         try:
             return command(*args, **kwargs)
-        except (ConfigError, RunError) as error:
+        except (InputError, RunError, OutputError) as error:
             if _state["debug"]:
                 raise
-            typer.echo(f"error: {error}", err=True)
+            typer.echo(f"error: {_message(error, command)}", err=True)
             raise typer.Exit(code=2) from None
 
     return wrapper
@@ -217,8 +239,11 @@ def simulate(
         typer.echo(f"  {name:<22} {value:.6g}")
 
 
-# --- Figures and tables (impulse_sweep.figures) ----------------------------------------------
-ResultsDir = Annotated[Path, typer.Argument(help="A results directory of `impulse-sweep run`.")]
+# --- Reading results (impulse_sweep.results, impulse_sweep.figures) --------------------------
+ResultsDir = Annotated[
+    Path,
+    typer.Argument(help="A results directory of `impulse-sweep run` (or a cases .parquet)."),
+]
 WhereOption = Annotated[
     list[str] | None,
     typer.Option(
@@ -249,12 +274,13 @@ def contour(
     out: FigureOut = None,
 ) -> None:
     """Contours of a metric over K and sampling time (Figs. 13-15) into RESULTS_DIR/figures/."""
-    from .figures import write_contours
+    from .figures import contour_figures, save_figure
+    from .results import load_results
 
-    where = where or []
-    for path in write_contours(results_dir, metric=metric, x=x, y=y, where=where,
-                               per_joint=per_joint, out=out):  # fmt: skip
-        typer.echo(path)
+    figures = contour_figures(load_results(results_dir), metric=metric, x=x, y=y,
+                              where=where or [], per_joint=per_joint, out=out)  # fmt: skip
+    for path, figure in figures.items():
+        typer.echo(save_figure(figure, path))
 
 
 @app.command()
@@ -267,10 +293,15 @@ def table(
     out: Annotated[Path | None, typer.Option(help="Also write the table here.")] = None,
 ) -> None:
     """The paper's Table 2: peak errors, correction impulse and its ratio to the total."""
-    from .figures import make_table
+    from .figures import format_table, save_text, table2, table_format
+    from .results import load_results
 
-    text, notes = make_table(results_dir, fmt=format_, where=where or [], all_rows=all_, out=out)
-    for note in notes:
+    fmt = table_format(format_)  # a bad format before reading anything
+    table = table2(load_results(results_dir), where=where or [], all_rows=all_)
+    text = format_table(table.frame, fmt)
+    if out is not None:
+        save_text(text, out)
+    for note in table.notes:
         typer.echo(f"note: {note}", err=True)
     typer.echo(text, nl=False)
 
@@ -291,11 +322,11 @@ def plot(
     out: FigureOut = None,
 ) -> None:
     """Trajectory of one case against time, with overlays (Figs. 2-12)."""
-    from .figures import write_trajectory_plot
+    from .figures import save_figure, trajectory_figure
 
-    path = write_trajectory_plot(source, what=what, case=case, sets=set_ or [],
-                                 compare=compare or [], out=out)  # fmt: skip
-    typer.echo(path)
+    path, figure = trajectory_figure(source, what=what, case=case, sets=set_ or [],
+                                     compare=compare or [], out=out)  # fmt: skip
+    typer.echo(save_figure(figure, path))
 
 
 @app.command()
@@ -306,19 +337,14 @@ def compare(
     format_: Annotated[str, typer.Option("--format", help="md, csv or latex.")] = "md",
 ) -> None:
     """Rank a sweep's variants by their distance to the paper's Table 2 (closest first)."""
-    from .figures import format_table, load_results
+    from .figures import format_table, table_format
     from .paper import rank_variants
+    from .results import load_results
 
+    fmt = table_format(format_)
     ranked = rank_variants(load_results(results_dir)).head(top)
-    typer.echo(
-        format_table(
-            ranked.drop(columns="case_ids").assign(
-                cases=ranked["case_ids"].map(lambda ids: " ".join(map(str, ids)))
-            ),
-            format_,
-        ),
-        nl=False,
-    )
+    cases = ranked["case_ids"].map(lambda ids: " ".join(map(str, ids)))
+    typer.echo(format_table(ranked.drop(columns="case_ids").assign(cases=cases), fmt), nl=False)
 
 
 if __name__ == "__main__":

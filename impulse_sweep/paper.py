@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .config import ConfigError
-from .figures import ATOL, PAPER_K, PAPER_SAMPLING_TIME, RTOL, TABLE2_COLUMNS, Results, hashable
+from .errors import ResultsError
+from .figures.tables import PAPER_K, PAPER_SAMPLING_TIME, TABLE2_COLUMNS
+from .results import ATOL, RTOL, Results, hashable
 
 # Table 2 of the paper, rows 1*-4*, columns as TABLE2_COLUMNS.
 PAPER_TABLE2 = pd.DataFrame(
@@ -63,7 +64,7 @@ def rank_variants(results: Results) -> pd.DataFrame:
         rows.append({**dict(zip(variant, key, strict=True)), "distance": distance,
                      "trend": trend, "case_ids": ours["case_id"].tolist()})  # fmt: skip
     if not rows:
-        raise ConfigError(
+        raise ResultsError(
             f"{results.path}: no variant has all four of Table 2's cases (K = 0, 0.1, 0.9, 1.9 "
             f"with Ts = {PAPER_SAMPLING_TIME:g} s) ok; sweep damping.K over them"
         )

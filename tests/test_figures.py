@@ -1,4 +1,4 @@
-"""Figures and tables (`impulse-sweep contour | table | plot`, impulse_sweep.figures).
+"""Figures and tables (`impulse-sweep contour | table | plot`, impulse_sweep.figures and .results).
 
 Every command renders into a temporary directory and the test checks the file is a valid image
 of the requested format, then reads back what was drawn (the contour grid and its
@@ -20,8 +20,9 @@ from typer.testing import CliRunner
 from impulse_sweep import figures, runner
 from impulse_sweep.api import load_space
 from impulse_sweep.cli import app
-from impulse_sweep.config import ConfigError
 from impulse_sweep.core.layout import METRIC_NAMES
+from impulse_sweep.errors import ResultsError
+from impulse_sweep.results import Results, load_results
 from impulse_sweep.simulate import simulate_case
 
 K_VALUES = [0.0, 0.9, 1.9]
@@ -141,8 +142,8 @@ def _no_cases(path: Path) -> None:
 def test_bad_results_directory_is_a_clear_error(tmp_path, make, reason):
     path = tmp_path / "results"
     make(path)
-    with pytest.raises(ConfigError, match=reason) as error:
-        figures.load_results(path)
+    with pytest.raises(ResultsError, match=reason) as error:
+        load_results(path)
     assert str(path) in str(error.value)
     for command in ("contour", "table"):
         result = invoke(command, path)
@@ -161,7 +162,7 @@ def test_contour_default_three_panels_equal_the_data(tiny):
     assert path.exists() and is_image(path, "png")
 
     cases = pd.read_parquet(results_dir / "cases.parquet")
-    plots = figures.draw_contours(figures.load_results(results_dir))
+    plots = figures.draw_contours(load_results(results_dir))
     assert len(plots) == 3
     assert isinstance(plots[0].figure.canvas, FigureCanvasAgg)
     assert "tiny" in plots[0].figure.get_suptitle()
@@ -208,7 +209,7 @@ def test_contour_rejects_other_suffixes_and_bad_names(tiny, tmp_path):
 
 
 def test_contour_units_follow_the_metric(tiny):
-    results = figures.load_results(tiny[1])
+    results = load_results(tiny[1])
     labels = {m: figures.contour_grid(results, m).label for m in METRIC_NAMES}
     assert labels["peak_err_y"] == "peak y error (m)"
     assert labels["rms_err_phi"] == "RMS orientation error (rad)"
@@ -217,7 +218,7 @@ def test_contour_units_follow_the_metric(tiny):
 
 
 def test_contour_axes_by_config_path(tiny):
-    results = figures.load_results(tiny[1])
+    results = load_results(tiny[1])
     default = figures.contour_grid(results, "correction_impulse2")
     by_path = figures.contour_grid(
         results, "correction_impulse2", x="damping.K", y="simulation.sampling_time"
@@ -235,7 +236,7 @@ def test_contour_masks_and_marks_diverged_and_errored_cases(broken):
     assert is_image(broken / "figures" / "contour_correction_impulse.png", "png")
 
     cases = pd.read_parquet(broken / "cases.parquet")
-    grid = figures.contour_grid(figures.load_results(broken), "correction_impulse")
+    grid = figures.contour_grid(load_results(broken), "correction_impulse")
     expected_mask = np.array([[False, True, False], [False, False, True]])  # cases 2 and 5
     assert_array_equal(grid.values.mask, expected_mask)
     assert_array_equal(grid.status[expected_mask], ["diverged", "error"])
@@ -264,7 +265,7 @@ def test_contour_needs_a_slice_when_another_axis_varies(sliced):
     cases = pd.read_parquet(sliced / "cases.parquet")
     for value in (0.0, 20.0):
         where = [f"payload_force={value}"]
-        grid = figures.contour_grid(figures.load_results(sliced), "peak_err_x", where=where)
+        grid = figures.contour_grid(load_results(sliced), "peak_err_x", where=where)
         expected = pivot(cases[cases["payload_force"] == value], "peak_err_x")
         assert_array_equal(grid.values, expected.to_numpy())
         assert grid.pinned == {"payload_force": value}
@@ -333,17 +334,17 @@ def test_table_markdown_and_latex(tiny, tmp_path):
 
 
 def test_table_without_the_paper_cases_suggests_all_or_where(tiny):
-    results = figures.load_results(tiny[1])
-    only_slow = figures.Results(
+    results = load_results(tiny[1])
+    only_slow = Results(
         results.path, results.cases[results.cases["sampling_time"] == 0.01], results.manifest,
         results.config,
     )  # fmt: skip
-    with pytest.raises(ConfigError, match="--all or --where"):
+    with pytest.raises(ResultsError, match=r"choose other rows \(all of them, or a where slice\)"):
         figures.table2(only_slow)
 
 
 def test_table_of_diverged_cases_says_so(broken):
-    table = figures.table2(figures.load_results(broken), all_rows=True).frame
+    table = figures.table2(load_results(broken), all_rows=True).frame
     row = table[table["case"] == 2].iloc[0]
     assert row["status"] == "diverged" and np.isnan(row["peak x (m)"])
     assert "| n/a |" in figures.format_table(table, "md")
@@ -458,7 +459,7 @@ def test_plot_functions_take_ax_and_reject_unknown_keywords(tiny):
         figures.plot_trajectory(runs.runs, "phi", colour="red")
     with pytest.raises(ValueError, match="3 panel"):
         figures.plot_trajectory(runs.runs, "error", ax=ax)
-    grid = figures.contour_grid(figures.load_results(tiny[1]), "peak_err_y")
+    grid = figures.contour_grid(load_results(tiny[1]), "peak_err_y")
     assert figures.plot_contour(grid, ax=ax).ax is ax
     with pytest.raises(TypeError):
         figures.plot_contour(grid, linewidth=2)

@@ -13,8 +13,8 @@ from typer.testing import CliRunner
 
 from impulse_sweep import load_space, run
 from impulse_sweep.cli import app
-from impulse_sweep.figures import load_results
 from impulse_sweep.paper import METRICS, PAPER_TABLE2, rank_variants
+from impulse_sweep.results import load_results
 
 PAPER = "configs/paper.yaml"
 SWEEP = "sweep={grid: {payload.known: [false, true], damping.K: [0.0, 0.1, 0.9, 1.9]}}"

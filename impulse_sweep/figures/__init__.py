@@ -1,0 +1,75 @@
+"""Figures and tables from sweep results: the paper's Figs. 2-15 and Table 2.
+
+- `contour`: filled, labelled contours of a metric over two swept axes (Figs. 13-15).
+- `tables`: the paper's Table 2 for chosen cases, as Markdown, CSV or LaTeX.
+- `trajectory`: trajectories of one case with overlays of variants (Figs. 2-12).
+- `common`: Agg figures without pyplot, and writing figure and text files.
+
+Plot functions take an optional ``ax=``, return their artists and have no ``**kwargs`` (an
+unknown keyword is a TypeError); the functions behind the commands return figures or text and
+the files they go to, and `save_figure` / `save_text` write them. Reading results (loading,
+columns, selections) is `impulse_sweep.results`.
+"""
+
+from .common import DPI, FIGURE_FORMATS, check_figure_path, new_figure, save_figure, save_text
+from .contour import (
+    JOINT_METRICS,
+    ContourPlot,
+    Grid,
+    contour_figures,
+    contour_grid,
+    draw_contours,
+    plot_contour,
+)
+from .tables import (
+    PAPER_K,
+    PAPER_SAMPLING_TIME,
+    TABLE2_COLUMNS,
+    Table,
+    TableFormat,
+    format_table,
+    table2,
+    table_format,
+)
+from .trajectory import (
+    CaseRuns,
+    Run,
+    TrajectoryPlot,
+    What,
+    config_runs,
+    file_runs,
+    plot_trajectory,
+    trajectory_figure,
+)
+
+__all__ = [
+    "DPI",
+    "FIGURE_FORMATS",
+    "JOINT_METRICS",
+    "PAPER_K",
+    "PAPER_SAMPLING_TIME",
+    "TABLE2_COLUMNS",
+    "CaseRuns",
+    "ContourPlot",
+    "Grid",
+    "Run",
+    "Table",
+    "TableFormat",
+    "TrajectoryPlot",
+    "What",
+    "check_figure_path",
+    "config_runs",
+    "contour_figures",
+    "contour_grid",
+    "draw_contours",
+    "file_runs",
+    "format_table",
+    "new_figure",
+    "plot_contour",
+    "plot_trajectory",
+    "save_figure",
+    "save_text",
+    "table2",
+    "table_format",
+    "trajectory_figure",
+]

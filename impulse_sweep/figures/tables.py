@@ -1,0 +1,156 @@
+"""The paper's Table 2 (peak errors, total correction impulse, its ratio to the total impulse)
+for chosen cases, and tables as Markdown, CSV or LaTeX.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError, ResultsError
+from ..results import ATOL, RTOL, Results, format_value, hashable, is_numeric, select
+from ..runner import CASES_FILE
+
+TABLE2_COLUMNS = {  # header -> metric (the paper's Table 2)
+    "peak x (m)": "peak_err_x",
+    "peak y (m)": "peak_err_y",
+    "peak angle (rad)": "peak_err_phi",
+    "total correction impulse (N m s)": "correction_impulse",
+    "ratio to total impulse": "impulse_ratio",
+}
+PAPER_K = (0.0, 0.1, 0.9, 1.9)  # the paper's cases 1*-4*, K_i = C_i / I_i (1/s)
+PAPER_SAMPLING_TIME = 0.005  # s
+
+
+class TableFormat(StrEnum):
+    md = "md"
+    csv = "csv"
+    latex = "latex"
+
+
+def table_format(fmt: str | TableFormat) -> TableFormat:
+    """The format named `fmt`; InputError listing the allowed ones otherwise."""
+    try:
+        return TableFormat(fmt)
+    except ValueError:
+        allowed = ", ".join(f.value for f in TableFormat)
+        raise InputError(f"format {fmt!r}: allowed: {allowed}") from None
+
+
+@dataclass(frozen=True)
+class Table:
+    frame: pd.DataFrame  # the rows and columns printed
+    notes: list[str]  # what the reader should know (paper cases missing from the sweep)
+
+
+def _paper_rows(results: Results) -> tuple[pd.DataFrame, list[str]]:
+    cases = results.cases
+    needed = ["K1", "K2", "K3", "sampling_time"]
+    if any(c not in cases.columns for c in needed):
+        raise ResultsError(
+            f"{results.path}: no K1..3 / sampling_time columns to find the paper's cases by; "
+            "choose other rows (all of them, or a where slice)"
+        )
+    K1 = cases["K1"].to_numpy(float)
+    same = np.isclose(K1, cases["K2"], rtol=RTOL, atol=ATOL) & np.isclose(
+        K1, cases["K3"], rtol=RTOL, atol=ATOL
+    )
+    ts = np.isclose(cases["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
+    parts, labels, missing = [], [], []
+    for i, k in enumerate(PAPER_K, start=1):
+        rows = cases[same & ts & np.isclose(K1, k, rtol=RTOL, atol=ATOL)]
+        if rows.empty:
+            missing.append(f"{i}* (K = {k:g})")
+        parts.append(rows)
+        labels += [f"{i}*"] * len(rows)
+    if not labels:
+        raise ResultsError(
+            f"{results.path}: none of the paper's Table 2 cases (K = 0, 0.1, 0.9, 1.9 with "
+            f"Ts = {PAPER_SAMPLING_TIME:g} s) is in this sweep; choose other rows (all of them, "
+            "or a where slice)"
+        )
+    frame = pd.concat(parts).reset_index(drop=True)
+    frame.insert(0, "paper case", labels)
+    notes = []
+    if missing:
+        notes.append(
+            f"the paper's case(s) {', '.join(missing)} at Ts = {PAPER_SAMPLING_TIME:g} s are "
+            "not in this sweep"
+        )
+    return frame, notes
+
+
+def table2(results: Results, *, where: Sequence[str] = (), all_rows: bool = False) -> Table:
+    """The paper's Table 2 for some cases: peak x, y and angle error, total correction impulse
+    and its ratio to the total impulse.
+
+    Rows: the paper's four cases (K = 0, 0.1, 0.9, 1.9 at Ts = 0.005 s) by default; with
+    `where` the matching cases, with `all_rows` every case (or every matching case).
+    """
+    if where or all_rows:
+        frame, _ = select(results.cases, where)
+        notes: list[str] = []
+    else:
+        frame, notes = _paper_rows(results)
+    leading = [c for c in ("paper case",) if c in frame.columns]
+    ident = [c for c in results.swept_columns if c in frame.columns]
+    missing = [m for m in TABLE2_COLUMNS.values() if m not in frame.columns]
+    if missing:
+        raise ResultsError(f"{results.path}: {CASES_FILE} lacks the metric(s) {', '.join(missing)}")
+    table = frame[[*leading, "case_id", *ident]].rename(columns={"case_id": "case"})
+    for col in ident:
+        if table[col].dtype == object:  # a swept vector: show it as [a, b, c]
+            table[col] = hashable(table[col]).map(format_value)
+    for header, metric in TABLE2_COLUMNS.items():
+        table[header] = frame[metric].to_numpy(float)
+    table["status"] = frame["status"].astype(str).to_numpy()
+    return Table(table.reset_index(drop=True), notes)
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float | np.floating):
+        return "n/a" if not math.isfinite(value) else f"{float(value):.6g}"
+    return str(value)
+
+
+def _markdown(frame: pd.DataFrame) -> str:
+    numeric = [is_numeric(frame[c]) for c in frame.columns]
+    lines = [
+        "| " + " | ".join(str(c) for c in frame.columns) + " |",
+        "|" + "|".join("---:" if n else ":---" for n in numeric) + "|",
+    ]
+    lines += ["| " + " | ".join(_cell(v) for v in row) + " |" for row in frame.itertuples(False)]
+    return "\n".join(lines) + "\n"
+
+
+_LATEX_ESCAPES = {c: "\\" + c for c in "&%$#_{}"} | {"~": r"\textasciitilde{}", "^": r"\^{}"}
+
+
+def _latex_escape(text: str) -> str:
+    text = text.replace("\\", r"\textbackslash{}")
+    return "".join(_LATEX_ESCAPES.get(c, c) for c in text)
+
+
+def _latex(frame: pd.DataFrame) -> str:
+    spec = "".join("r" if is_numeric(frame[c]) else "l" for c in frame.columns)
+    lines = [f"\\begin{{tabular}}{{{spec}}}", "\\hline"]
+    lines.append(" & ".join(_latex_escape(str(c)) for c in frame.columns) + r" \\")
+    lines.append("\\hline")
+    for row in frame.itertuples(False):
+        lines.append(" & ".join(_latex_escape(_cell(v)) for v in row) + r" \\")
+    lines += ["\\hline", "\\end{tabular}"]
+    return "\n".join(lines) + "\n"
+
+
+def format_table(frame: pd.DataFrame, fmt: str | TableFormat = "md") -> str:
+    """The table as Markdown, CSV (full precision) or a LaTeX tabular."""
+    fmt = table_format(fmt)
+    if fmt == TableFormat.csv:
+        return frame.to_csv(index=False)
+    return _markdown(frame) if fmt == TableFormat.md else _latex(frame)
