@@ -19,56 +19,27 @@ import numpy as np
 import pandas as pd
 
 from . import config as cfg
+from . import params
 from .config import Config, ConfigError
 from .core import layout
 from .core.engine import path_failure
 
 MAX_CASES = 10_000_000  # larger sweeps need an explicit --max-cases
 
-_VECTOR_COLUMNS = {
-    "arm.length": ("length1", "length2", "length3"),
-    "arm.centroid": ("centroid1", "centroid2", "centroid3"),
-    "arm.mass": ("mass1", "mass2", "mass3"),
-    "arm.inertia": ("inertia1", "inertia2", "inertia3"),
-    "trajectory.start": ("start_x", "start_y", "start_phi"),
-    "trajectory.end": ("end_x", "end_y", "end_phi"),
-    "controller.rotor_inertia": ("rotor_inertia1", "rotor_inertia2", "rotor_inertia3"),
-    "damping.K": ("K1", "K2", "K3"),
-    "damping.C": ("C1", "C2", "C3"),
-    "disturbance.torque": ("disturbance_torque1", "disturbance_torque2", "disturbance_torque3"),
-    "disturbance.force": ("disturbance_force1", "disturbance_force2"),
-}
-_SCALAR_COLUMNS = {
-    "arm.gravity": "gravity",
-    "trajectory.duration": "duration",
-    "trajectory.profile": "profile",
-    "trajectory.elbow": "elbow",
-    "simulation.sampling_time": "sampling_time",
-    "simulation.t_end": "t_end",
-    "simulation.max_step": "max_step",
-    "controller.position_gain": "position_gain",
-    "controller.impulse_mode": "impulse_mode",
-    "payload.force": "payload_force",
-    "payload.known": "payload_known",
-    "disturbance.time": "disturbance_time",
-}
-
-
 def columns_of(path: str) -> tuple[str, ...]:
     """The flat columns a schema path sets: 'damping.K' -> K1..K3, 'damping.K3' -> K3."""
-    base, component = cfg.split_path(path)
-    columns = _VECTOR_COLUMNS.get(base) or (_SCALAR_COLUMNS[base],)
-    return columns if component is None else (columns[component],)
+    cfg.split_path(path)  # ConfigError for an unknown path
+    return params.columns_of(path)
 
 
 def flatten(config: Config) -> dict[str, Any]:
     """The config's base case as flat fields; unset defaults (t_end, rotor inertia, K/C) NaN."""
     sections = {"arm": config.arm_spec()}  # a preset resolved to its values
     flat: dict[str, Any] = {}
-    for path in cfg.VECTOR_SIZES:  # every leaf of the schema
-        section, field = path.split(".")
-        value = getattr(sections.get(section) or getattr(config, section), field)
-        columns = columns_of(path)
+    for param in params.PARAMS:  # every leaf of the schema
+        section = sections.get(param.section) or getattr(config, param.section)
+        value = getattr(section, param.name)
+        columns = param.columns
         if len(columns) == 1:
             flat[columns[0]] = np.nan if value is None else value
         else:
@@ -205,7 +176,7 @@ class CaseSpace:
         """Check every case's cross-field rules and path; ConfigError names the first failure."""
         for start in range(0, self.n_cases, block):
             table = self.table(start, start + block)
-            check_table(table, self, params_of(table))
+            check_table(table, self, pack(table))
 
 
 def _take(values: pd.Series, index: np.ndarray) -> Any:
@@ -234,56 +205,63 @@ def resolve(table: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
-def params_of(table: pd.DataFrame) -> np.ndarray:
-    """The kernels' parameter rows (n, N_PARAMS) of a resolved case table."""
-    L = layout
+def _kernel_values(param: params.Param, values: pd.Series, component: int) -> np.ndarray:
+    """A column as the kernel reads it: choices as codes, degrees as radians, flags as 0/1."""
+    if isinstance(param.kind, type):
+        codes = KERNEL_CODES[param.path]
+        return values.map(lambda v: codes[v]).to_numpy(dtype=float)
+    out = values.to_numpy(dtype=float)
+    return np.deg2rad(out) if param.unit_of(component) == "deg" else out
+
+
+# The kernel's code of each choice (impulse_sweep.core.layout).
+KERNEL_CODES = {
+    "trajectory.profile": {"quintic": layout.PROFILE_QUINTIC, "cubic": layout.PROFILE_CUBIC},
+    "trajectory.elbow": {"up": 1.0, "down": -1.0},
+    "controller.impulse_mode": {"instant": layout.IMPULSE_INSTANT, "hold": layout.IMPULSE_HOLD},
+}
+# Registry blocks that feed more than one kernel block: the arm is today both the
+# controller's model and the plant.
+_TARGETS = {"arm": ("model", "plant")}
+
+
+def pack(table: pd.DataFrame) -> layout.Blocks:
+    """The kernels' parameter blocks, (field, case) arrays, of a resolved case table."""
     n = len(table)
-    p = np.zeros((n, L.N_PARAMS))
-
-    def put(index: int, columns: tuple[str, ...]) -> None:
-        for i, col in enumerate(columns):
-            p[:, index + i] = table[col].to_numpy(dtype=float)
-
-    put(L.LENGTH, _VECTOR_COLUMNS["arm.length"])
-    put(L.CENTROID, _VECTOR_COLUMNS["arm.centroid"])
-    put(L.MASS, _VECTOR_COLUMNS["arm.mass"])
-    put(L.INERTIA, _VECTOR_COLUMNS["arm.inertia"])
-    put(L.GRAVITY, ("gravity",))
-    put(L.START, _VECTOR_COLUMNS["trajectory.start"])
-    put(L.END, _VECTOR_COLUMNS["trajectory.end"])
-    p[:, L.START + 2] = np.deg2rad(p[:, L.START + 2])  # phi is written in degrees
-    p[:, L.END + 2] = np.deg2rad(p[:, L.END + 2])
-    put(L.DURATION, ("duration",))
-    p[:, L.PROFILE] = np.where(table["profile"] == "cubic", L.PROFILE_CUBIC, L.PROFILE_QUINTIC)
-    p[:, L.ELBOW] = np.where(table["elbow"] == "up", 1.0, -1.0)
+    arrays = {
+        name: np.zeros((len(fields), n))
+        for name, fields in zip(layout.Blocks._fields, layout.BLOCK_FIELDS, strict=True)
+    }
+    index = {
+        name: {f: i for i, f in enumerate(fields)}
+        for name, fields in zip(layout.Blocks._fields, layout.BLOCK_FIELDS, strict=True)
+    }
+    for param in params.PARAMS:
+        for j, (column, field) in enumerate(zip(param.columns, param.fields, strict=False)):
+            values = _kernel_values(param, table[column], j)
+            for block in _TARGETS.get(param.block, (param.block,)):
+                arrays[block][index[block][field]] = values
+    sim, loads = arrays["sim"], arrays["loads"]
     ts = table["sampling_time"].to_numpy(dtype=float)
-    p[:, L.SAMPLING_TIME] = ts
-    p[:, L.N_SAMPLES] = np.round(table["t_end"].to_numpy(dtype=float) / ts)
+    sim[index["sim"]["n_samples"]] = np.round(table["t_end"].to_numpy(dtype=float) / ts)
     n_sub = np.ceil(ts / table["max_step"].to_numpy(dtype=float) - 1e-9)
-    p[:, L.N_SUB] = n_sub
-    put(L.ROTOR_INERTIA, _VECTOR_COLUMNS["controller.rotor_inertia"])
-    put(L.POSITION_GAIN, ("position_gain",))
-    p[:, L.IMPULSE_MODE] = np.where(
-        table["impulse_mode"] == "hold", L.IMPULSE_HOLD, L.IMPULSE_INSTANT
-    )
-    put(L.DAMPING, _VECTOR_COLUMNS["damping.C"])
-    put(L.PAYLOAD_FORCE, ("payload_force",))
-    p[:, L.PAYLOAD_KNOWN] = table["payload_known"].to_numpy(dtype=float)
-    # The disturbance starts at the first RK4 substep boundary at or after its time (spec 5).
+    sim[index["sim"]["n_sub"]] = n_sub
+    # The disturbance starts at the first RK4 substep boundary at or after its time.
     substep = ts / n_sub
-    p[:, L.DISTURBANCE_STEP] = np.ceil(table["disturbance_time"].to_numpy(float) / substep - 1e-9)
-    put(L.DISTURBANCE_TORQUE, _VECTOR_COLUMNS["disturbance.torque"])
-    put(L.DISTURBANCE_FORCE, _VECTOR_COLUMNS["disturbance.force"])
-    return p
+    loads[index["loads"]["disturbance_step"]] = np.ceil(
+        table["disturbance_time"].to_numpy(float) / substep - 1e-9
+    )
+    arrays["law"][index["law"]["law"]] = layout.LAW_IMPULSE
+    return layout.Blocks(**arrays)
 
 
-def case_keys(params: np.ndarray) -> list[str]:
-    """A stable hash of each resolved case (its parameter row), the same on every machine."""
-    rows = np.ascontiguousarray(params, dtype="<f8")
+def case_keys(blocks: layout.Blocks) -> list[str]:
+    """A stable hash of each resolved case (its kernel inputs), the same on every machine."""
+    rows = np.ascontiguousarray(np.concatenate(blocks, axis=0).T, dtype="<f8")
     return [hashlib.blake2b(row.tobytes(), digest_size=8).hexdigest() for row in rows]
 
 
-def check_table(table: pd.DataFrame, space: CaseSpace, params: np.ndarray) -> None:
+def check_table(table: pd.DataFrame, space: CaseSpace, blocks: layout.Blocks) -> None:
     """Cross-field rules on resolved cases; ConfigError names the field and the first case."""
 
     def fail(mask: np.ndarray, field: str, rule: str) -> None:
@@ -306,7 +284,8 @@ def check_table(table: pd.DataFrame, space: CaseSpace, params: np.ndarray) -> No
     path = _PATH_FIELDS
     unique = table.drop_duplicates(subset=list(path)).index.to_numpy()
     for i in unique:
-        k = path_failure(params[table.index.get_loc(i)])
+        lane = table.index.get_loc(i)
+        k = path_failure(blocks.task, blocks.model, blocks.sim, lane)
         if k >= 0:
             t = k * table.at[i, "sampling_time"]
             fail(
@@ -316,9 +295,10 @@ def check_table(table: pd.DataFrame, space: CaseSpace, params: np.ndarray) -> No
             )
 
 
+# The columns the desired motion depends on: the task, the link lengths (IK) and the samples.
 _PATH_FIELDS = (
-    "length1", "length2", "length3", "start_x", "start_y", "start_phi",
-    "end_x", "end_y", "end_phi", "duration", "profile", "elbow", "sampling_time", "t_end",
+    *(c for p in params.PARAMS if p.block == "task" for c in p.columns),
+    *params.columns_of("arm.length"), "sampling_time", "t_end",
 )  # fmt: skip
 
 

@@ -22,9 +22,11 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    create_model,
     model_validator,
 )
 
+from . import params
 from .arm import PRESETS
 from .errors import ConfigError
 
@@ -39,60 +41,58 @@ def _broadcast(n: int):
 
 
 Real = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Vec3 = Annotated[list[Real], Field(min_length=3, max_length=3), _broadcast(3)]
-PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3), _broadcast(3)]
-NonNegativeVec3 = Annotated[list[NonNegative], Field(min_length=3, max_length=3), _broadcast(3)]
-# Damping per joint: a value, or null where the other of K / C is given for that joint.
-DampingVec3 = Annotated[list[NonNegative | None], Field(min_length=3, max_length=3), _broadcast(3)]
 
 
 class Section(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)
 
 
-class ArmSpec(Section):
-    length: PositiveVec3
-    centroid: NonNegativeVec3
-    mass: PositiveVec3
-    inertia: PositiveVec3
-    gravity: NonNegative = 9.81
+def _leaf_type(param: params.Param) -> tuple[Any, Any]:
+    """The pydantic annotation and default of a registry row (its type, range, shape)."""
+    if param.kind == "bool":
+        scalar: Any = bool
+    elif isinstance(param.kind, type):
+        scalar = Literal[tuple(v.value for v in param.kind)]
+    else:
+        bounds = {"gt" if param.low_open else "ge": param.low} if param.low is not None else {}
+        if param.high is not None:
+            bounds["le"] = param.high
+        scalar = Annotated[float, Field(allow_inf_nan=False, **bounds)]
+    kind = scalar
+    if param.size:
+        entry = scalar | None if param.nullable else scalar
+        shape = [Field(min_length=param.size, max_length=param.size)]
+        if param.broadcast:
+            shape.append(_broadcast(param.size))
+        kind = Annotated[list[entry], *shape]
+    if param.optional:
+        kind = kind | None
+    if param.required:
+        return kind, ...
+    default = copy.deepcopy(param.default)
+    return kind, Field(default_factory=lambda: copy.deepcopy(default))
 
+
+def _section(name: str, base: type[Section] = Section) -> type[Section]:
+    """The schema of one config section, its leaves from the registry."""
+    leaves = {p.name: _leaf_type(p) for p in params.PARAMS if p.section == name}
+    model = create_model(name.capitalize(), __base__=base, **leaves)
+    model.__doc__ = f"The `{name}` section (fields: impulse_sweep.params)."
+    return model
+
+
+class _ArmChecks(Section):
     @model_validator(mode="after")
-    def _centroid_on_link(self) -> ArmSpec:
+    def _centroid_on_link(self) -> Section:
         for j, (r, link) in enumerate(zip(self.centroid, self.length, strict=True), start=1):
             if r > link:
                 raise ValueError(f"centroid{j} = {r} lies beyond its link (length{j} = {link})")
         return self
 
 
-class Trajectory(Section):
-    start: Annotated[list[Real], Field(min_length=3, max_length=3)]  # x m, y m, phi deg
-    end: Annotated[list[Real], Field(min_length=3, max_length=3)]
-    duration: Positive = 2.0
-    profile: Literal["quintic", "cubic"] = "quintic"
-    elbow: Literal["up", "down"] = "up"
-
-
-class Simulation(Section):
-    sampling_time: Positive = 0.005
-    t_end: Positive | None = None  # default: the trajectory's duration
-    max_step: Positive = 0.001
-
-
-class Controller(Section):
-    rotor_inertia: NonNegativeVec3 | None = None  # default: the arm's link inertias
-    position_gain: NonNegative = 0.0
-    impulse_mode: Literal["instant", "hold"] = "instant"
-
-
-class Damping(Section):
-    K: DampingVec3 | None = None  # K_i = C_i / I_i (1/s), Section 3
-    C: DampingVec3 | None = None  # C_i (N m s/rad)
-
+class _DampingChecks(Section):
     @model_validator(mode="after")
-    def _one_per_joint(self) -> Damping:
+    def _one_per_joint(self) -> Section:
         for j in range(3):
             if self.K is not None and self.C is not None:
                 if self.K[j] is not None and self.C[j] is not None:
@@ -100,15 +100,14 @@ class Damping(Section):
         return self
 
 
-class Payload(Section):
-    force: Real = 0.0  # W (N), a weight at the tip
-    known: bool = False  # does the feedforward compensate it?
-
-
-class Disturbance(Section):
-    time: NonNegative = 0.0
-    torque: Vec3 = [0.0, 0.0, 0.0]
-    force: Annotated[list[Real], Field(min_length=2, max_length=2)] = [0.0, 0.0]
+ArmSpec = _section("arm", _ArmChecks)
+ArmSpec.__name__ = ArmSpec.__qualname__ = "ArmSpec"
+Trajectory = _section("trajectory")
+Simulation = _section("simulation")
+Controller = _section("controller")
+Damping = _section("damping", _DampingChecks)
+Payload = _section("payload")
+Disturbance = _section("disturbance")
 
 
 class Range(Section):
@@ -135,11 +134,11 @@ class Config(Section):
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
     arm: str | ArmSpec = "yang3r"
     trajectory: Trajectory
-    simulation: Simulation = Simulation()
-    controller: Controller = Controller()
-    damping: Damping = Damping()
-    payload: Payload = Payload()
-    disturbance: Disturbance = Disturbance()
+    simulation: Simulation = Field(default_factory=Simulation)
+    controller: Controller = Field(default_factory=Controller)
+    damping: Damping = Field(default_factory=Damping)
+    payload: Payload = Field(default_factory=Payload)
+    disturbance: Disturbance = Field(default_factory=Disturbance)
     sweep: Sweep = Sweep()
 
     @model_validator(mode="after")
@@ -165,16 +164,7 @@ class Config(Section):
 
 
 # Every leaf of the schema a sweep axis or `--set` may name, with its number of components.
-VECTOR_SIZES = {
-    "arm.length": 3, "arm.centroid": 3, "arm.mass": 3, "arm.inertia": 3, "arm.gravity": 0,
-    "trajectory.start": 3, "trajectory.end": 3, "trajectory.duration": 0,
-    "trajectory.profile": 0, "trajectory.elbow": 0,
-    "simulation.sampling_time": 0, "simulation.t_end": 0, "simulation.max_step": 0,
-    "controller.rotor_inertia": 3, "controller.position_gain": 0, "controller.impulse_mode": 0,
-    "damping.K": 3, "damping.C": 3,
-    "payload.force": 0, "payload.known": 0,
-    "disturbance.time": 0, "disturbance.torque": 3, "disturbance.force": 2,
-}  # fmt: skip
+VECTOR_SIZES = {p.path: p.size for p in params.PARAMS}
 SET_ONLY_PATHS = ("name", "arm", "sweep")  # settable with --set, not sweepable
 SWEEP_GROUPS = ("sweep.grid.", "sweep.zip.")  # --set sweep.grid.damping.K=[0, 1] adds an axis
 SET_ONLY_PATHS += ("sweep.grid", "sweep.zip")  # --set sweep.zip={} replaces a whole group
@@ -190,15 +180,13 @@ def split_path(path: str) -> tuple[str, int | None]:
 
     Raises ConfigError for a path that is not a leaf of the schema.
     """
-    if path in VECTOR_SIZES:
-        return path, None
-    match = re.fullmatch(r"(.+?)([1-9])", path)
-    if match and VECTOR_SIZES.get(match[1], 0) >= int(match[2]):
-        return match[1], int(match[2]) - 1
-    raise ConfigError(
-        f"unknown path {path!r}; allowed: {', '.join(VECTOR_SIZES)} "
-        "(vectors also take a component suffix 1..3, e.g. damping.K3)"
-    )
+    found = params.split_path(path)
+    if found is None:
+        raise ConfigError(
+            f"unknown path {path!r}; allowed: {', '.join(VECTOR_SIZES)} "
+            "(vectors also take a component suffix 1..3, e.g. damping.K3)"
+        )
+    return found[0].path, found[1]
 
 
 # Errors that only say the input is not some other member of a union (arm: a preset string

@@ -7,13 +7,10 @@ import numpy as np
 
 from .arm import YANG3R, Arm
 from .core import dynamics as core
-from .core.layout import N_PARAMS
 
 
 def _constants(arm: Arm) -> np.ndarray:
-    row = np.zeros(N_PARAMS)
-    row[:13] = arm.as_array()  # the arm block leads the parameter row
-    return core.arm_constants(row)
+    return core.arm_constants(arm.as_array()[:, None], 0)  # a one-lane arm block
 
 
 def _vector(name: str, value) -> np.ndarray:

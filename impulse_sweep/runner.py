@@ -36,7 +36,8 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import yaml
 
-from .cases import CaseSpace, case_keys, params_of
+from . import params
+from .cases import CaseSpace, case_keys, pack
 from .core import layout
 from .core.engine import simulate_many
 from .errors import ConfigError, RunError
@@ -47,11 +48,8 @@ CONFIG_FILE = "config.yaml"
 PARTS_DIR = "parts"
 LOCK_FILE = ".lock"
 STATUS_NAMES = {layout.STATUS_OK: "ok", layout.STATUS_DIVERGED: "diverged"}
-# Resolved per-case parameters written beside the swept columns (sweep-runner spec 2).
-PARAMETER_COLUMNS = (
-    "K1", "K2", "K3", "C1", "C2", "C3", "rotor_inertia1", "rotor_inertia2", "rotor_inertia3",
-    "sampling_time", "payload_force", "payload_known", "position_gain", "impulse_mode",
-)  # fmt: skip
+# Resolved per-case parameters written beside the swept columns (the registry's `recorded`).
+PARAMETER_COLUMNS = tuple(c for p in params.PARAMS if p.recorded for c in p.columns)
 Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 # With the default --jobs, a sweep estimated below IN_PROCESS_SECONDS of single-core work runs
 # in the calling process: starting workers (Python, Numba's cache) costs about that much.
@@ -91,7 +89,7 @@ def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel | None = Non
     """
     kernel = kernel or simulate_many
     table = space.cases(case_id)
-    params = params_of(table)
+    blocks = pack(table)
     n = len(table)
     metrics = np.full((n, layout.N_METRICS), np.nan)
     codes = np.zeros(n, dtype=np.int64)
@@ -99,24 +97,25 @@ def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel | None = Non
     messages = np.full(n, "", dtype=object)
     start = time.perf_counter()
     try:
-        kernel(params, metrics, codes)
+        kernel(blocks, metrics, codes)
         status[:] = [STATUS_NAMES[int(c)] for c in codes]
     except Exception:  # find the cases that raise, one by one
         for i in range(n):
             try:
-                kernel(params[i : i + 1], metrics[i : i + 1], codes[i : i + 1])
+                one = layout.Blocks(*(np.ascontiguousarray(b[:, i : i + 1]) for b in blocks))
+                kernel(one, metrics[i : i + 1], codes[i : i + 1])
                 status[i] = STATUS_NAMES[int(codes[i])]
             except Exception as error:
                 metrics[i] = np.nan
                 status[i] = "error"
                 messages[i] = f"{type(error).__name__}: {error}"
     wall = (time.perf_counter() - start) / max(n, 1)
-    return result_frame(space, table, params, metrics, status, messages, wall)
+    return result_frame(space, table, blocks, metrics, status, messages, wall)
 
 
-def result_frame(space, table, params, metrics, status, messages, wall) -> pd.DataFrame:
+def result_frame(space, table, blocks, metrics, status, messages, wall) -> pd.DataFrame:
     labels = space.swept_columns
-    out = {"case_id": table["case_id"].to_numpy(), "case_key": case_keys(params)}
+    out = {"case_id": table["case_id"].to_numpy(), "case_key": case_keys(blocks)}
     out.update({col: table[col] for col in labels if col not in PARAMETER_COLUMNS})
     out.update({col: table[col] for col in PARAMETER_COLUMNS})
     out.update({name: metrics[:, i] for i, name in enumerate(layout.METRIC_NAMES)})
@@ -329,8 +328,8 @@ def estimated_seconds(space: CaseSpace, case_id: np.ndarray) -> float:
     sample = case_id[:: max(1, len(case_id) // 1000)]
     if len(sample) == 0:
         return 0.0
-    params = params_of(space.cases(sample))
-    steps = params[:, layout.N_SAMPLES] * params[:, layout.N_SUB]
+    sim = pack(space.cases(sample)).sim
+    steps = sim[layout.N_SAMPLES] * sim[layout.N_SUB]
     return float(steps.mean() * len(case_id) * SECONDS_PER_STEP)
 
 
@@ -398,7 +397,7 @@ def error_frame(space: CaseSpace, case_id: np.ndarray, message: str) -> pd.DataF
     metrics = np.full((n, layout.N_METRICS), np.nan)
     status = np.full(n, "error", dtype=object)
     return result_frame(
-        space, table, params_of(table), metrics, status, np.full(n, message, dtype=object), np.nan
+        space, table, pack(table), metrics, status, np.full(n, message, dtype=object), np.nan
     )
 
 

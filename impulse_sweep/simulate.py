@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .cases import CaseSpace, params_of
+from .cases import CaseSpace, pack
 from .config import ConfigError
 from .core import layout
 from .core.engine import simulate
@@ -26,11 +26,11 @@ def simulate_case(space: CaseSpace, case_id: int = 0) -> CaseResult:
     """Run case `case_id` of a case space and record its trajectory at every sample."""
     if not 0 <= case_id < space.n_cases:
         raise ConfigError(f"--case {case_id}: the config has cases 0..{space.n_cases - 1}")
-    params = params_of(space.cases(np.array([case_id])))[0]
-    n_samples = int(params[layout.N_SAMPLES])
+    blocks = pack(space.cases(np.array([case_id])))
+    n_samples = int(blocks.sim[layout.N_SAMPLES, 0])
     metrics = np.empty(layout.N_METRICS)
     trajectory = np.empty((n_samples + 1, layout.N_TRAJECTORY_COLUMNS))
-    status = simulate(params, metrics, trajectory)
+    status = simulate(blocks, metrics, trajectory)
     return CaseResult(
         case_id=case_id,
         status=STATUS_NAMES[status],

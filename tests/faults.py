@@ -1,6 +1,6 @@
 """Fault-injection kernels: drop-in replacements for `simulate_many` in `runner.run(kernel=...)`.
 
-A kernel is called as ``kernel(params, metrics, status)`` on a block of cases. These misbehave
+A kernel is called as ``kernel(blocks, metrics, status)`` on a block of cases. These misbehave
 on the block holding the *trigger* case, the one whose ``payload.force`` is `TRIGGER` N, and
 compute every other block with the real engine. They live in an importable module (and the
 stateful ones are picklable instances) so that loky and dask workers can run them.
@@ -22,15 +22,15 @@ TRIGGER = 13.0  # payload.force (N) of the case that misbehaves
 MESSAGE = "injected fault for payload.force == 13"
 
 
-def _has_trigger(params: np.ndarray) -> bool:
-    return bool(np.any(params[:, layout.PAYLOAD_FORCE] == TRIGGER))
+def _has_trigger(blocks: layout.Blocks) -> bool:
+    return bool(np.any(blocks.loads[layout.PAYLOAD_FORCE] == TRIGGER))
 
 
-def raise_on_trigger(params: np.ndarray, metrics: np.ndarray, status: np.ndarray) -> None:
+def raise_on_trigger(blocks: layout.Blocks, metrics: np.ndarray, status: np.ndarray) -> None:
     """Raise for any block that holds the trigger case (as a bug in the engine would)."""
-    if _has_trigger(params):
+    if _has_trigger(blocks):
         raise FloatingPointError(MESSAGE)
-    simulate_many(params, metrics, status)
+    simulate_many(blocks, metrics, status)
 
 
 @dataclass(frozen=True)
@@ -44,13 +44,13 @@ class DieOnTrigger:
     log: Path
     times: int | None = None
 
-    def __call__(self, params: np.ndarray, metrics: np.ndarray, status: np.ndarray) -> None:
-        if _has_trigger(params):
+    def __call__(self, blocks: layout.Blocks, metrics: np.ndarray, status: np.ndarray) -> None:
+        if _has_trigger(blocks):
             with open(self.log, "a") as handle:
                 handle.write(f"{os.getpid()}\n")
             if self.times is None or self.attempts() <= self.times:
                 os._exit(3)
-        simulate_many(params, metrics, status)
+        simulate_many(blocks, metrics, status)
 
     def attempts(self) -> int:
         """How many times a process has started the trigger's block."""
@@ -63,10 +63,10 @@ class SlowOnTrigger:
 
     seconds: float = 1.0
 
-    def __call__(self, params: np.ndarray, metrics: np.ndarray, status: np.ndarray) -> None:
-        if _has_trigger(params):
+    def __call__(self, blocks: layout.Blocks, metrics: np.ndarray, status: np.ndarray) -> None:
+        if _has_trigger(blocks):
             time.sleep(self.seconds)
-        simulate_many(params, metrics, status)
+        simulate_many(blocks, metrics, status)
 
 
 def engine_state() -> tuple[int, int, int]:

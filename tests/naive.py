@@ -14,9 +14,11 @@ Written independently of the jitted engine, in the paper's influence-coefficient
 
 Arm arguments: every model function takes ``arm``, any object with attributes ``length``,
 ``centroid``, ``mass``, ``inertia`` (3-sequences) and ``gravity`` (float), e.g. the ``Arm``
-namedtuple below (``YANG3R`` = Table 1, ``arm_from_row(row)`` from a parameter row) or
-``impulse_sweep.arm.Arm``. Cases are flat float64 rows in the layout of
-``impulse_sweep.core.layout``; ``make_row`` builds one.
+namedtuple below (``YANG3R`` = Table 1, ``arm_of(case)`` from a case) or
+``impulse_sweep.arm.Arm``. A case is a mapping of the engine's parameter blocks by name
+(``case["loads"]["payload_force"]``), the field names of ``impulse_sweep.core.layout``;
+``make_case`` builds one and ``blocks_of`` packs cases into the engine's arrays by name.
+The controller uses the ``model`` arm, the simulated motion the ``plant`` arm.
 """
 
 from collections import namedtuple
@@ -32,15 +34,20 @@ YANG3R = Arm((0.6, 0.5, 0.15), (0.25, 0.23, 0.1), (4.5, 3.8, 3.2), (1.0, 0.6, 0.
 D = np.tril(np.ones((3, 3)))
 
 
-def arm_from_row(row):
-    """The ``Arm`` stored in a parameter row."""
+def arm_of(case, which="plant"):
+    """The ``Arm`` of a case: its ``model`` (the controller's) or its ``plant``."""
+    a = case[which]
     return Arm(
-        row[L.LENGTH : L.LENGTH + 3],
-        row[L.CENTROID : L.CENTROID + 3],
-        row[L.MASS : L.MASS + 3],
-        row[L.INERTIA : L.INERTIA + 3],
-        float(row[L.GRAVITY]),
+        np.array([a[f"length{j}"] for j in (1, 2, 3)]),
+        np.array([a[f"centroid{j}"] for j in (1, 2, 3)]),
+        np.array([a[f"mass{j}"] for j in (1, 2, 3)]),
+        np.array([a[f"inertia{j}"] for j in (1, 2, 3)]),
+        float(a["gravity"]),
     )
+
+
+def _vec(block, prefix, n=3):
+    return np.array([block[f"{prefix}{j}"] for j in range(1, n + 1)], dtype=float)
 
 
 # ---------------------------------------------------------------- influence coefficients
@@ -180,20 +187,21 @@ def time_scaling(tau, profile):
     raise ValueError(f"unknown profile {profile}")
 
 
-def desired_state(row, t):
+def desired_state(case, t):
     """Desired (pose (3,), q_d, qd_d, qdd_d) at time t; for t >= T the end pose, at rest."""
-    arm = arm_from_row(row)
-    start, end = row[L.START : L.START + 3], row[L.END : L.END + 3]
-    T = row[L.DURATION]
+    arm, task = arm_of(case, "model"), case["task"]
+    start = np.array([task["start_x"], task["start_y"], task["start_phi"]])
+    end = np.array([task["end_x"], task["end_y"], task["end_phi"]])
+    T = task["duration"]
     if t >= T:
         s, ds, dds = 1.0, 0.0, 0.0
     else:
-        s, ds, dds = time_scaling(t / T, row[L.PROFILE])
+        s, ds, dds = time_scaling(t / T, task["profile"])
     pose = start + s * (end - start)
     V = ds / T * (end - start)
     A = dds / T**2 * (end - start)
     try:
-        q = inverse_kinematics(*pose, arm, row[L.ELBOW])
+        q = inverse_kinematics(*pose, arm, task["elbow"])
     except ValueError as err:
         raise ValueError(f"desired path fails at t = {t}: {err}") from None
     J = jacobian(q, arm)
@@ -205,15 +213,15 @@ def desired_state(row, t):
 # ---------------------------------------------------------------- simulation
 
 
-def plant_acceleration(row, q, qd, tau, disturbed):
-    """qdd from M qdd + h + g = tau + J^T [Fx, Fy, 0] - C qd + tau_d (eqs. 15-19)."""
-    arm = arm_from_row(row)
-    force = np.array([0.0, -row[L.PAYLOAD_FORCE], 0.0])
+def plant_acceleration(case, q, qd, tau, disturbed):
+    """qdd from M qdd + h + g = tau + J^T [Fx, Fy, 0] - C qd + tau_d (eqs. 15-19), the plant."""
+    arm, loads = arm_of(case, "plant"), case["loads"]
+    force = np.array([0.0, -loads["payload_force"], 0.0])
     tau_d = np.zeros(3)
     if disturbed:
-        force[:2] += row[L.DISTURBANCE_FORCE : L.DISTURBANCE_FORCE + 2]
-        tau_d = row[L.DISTURBANCE_TORQUE : L.DISTURBANCE_TORQUE + 3]
-    C = row[L.DAMPING : L.DAMPING + 3]
+        force[:2] += _vec(loads, "disturbance_force", 2)
+        tau_d = _vec(loads, "disturbance_torque")
+    C = _vec(loads, "C")
     rhs = (
         tau + jacobian(q, arm).T @ force - C * qd + tau_d
         - bias_torques(q, qd, arm) - gravity_torques(q, arm)
@@ -221,11 +229,11 @@ def plant_acceleration(row, q, qd, tau, disturbed):
     return np.linalg.solve(mass_matrix(q, arm), rhs)
 
 
-def rk4_step(row, q, qd, h, tau, disturbed):
+def rk4_step(case, q, qd, h, tau, disturbed):
     """One classic RK4 step of (q, qd)' = (qd, qdd) under constant tau and disturbance state."""
 
     def f(q_, qd_):
-        return plant_acceleration(row, q_, qd_, tau, disturbed)
+        return plant_acceleration(case, q_, qd_, tau, disturbed)
 
     k1q, k1v = qd, f(q, qd)
     k2q, k2v = qd + h / 2 * k1v, f(q + h / 2 * k1q, qd + h / 2 * k1v)
@@ -236,37 +244,36 @@ def rk4_step(row, q, qd, h, tau, disturbed):
     return q, qd
 
 
-def feedforward(row, q_d, qd_d, qdd_d):
-    """tau_ff = M qdd_d + h + g + C qd_d (eq. 16), minus J^T [0, -W, 0] if the payload is known."""
-    arm = arm_from_row(row)
+def feedforward(case, q_d, qd_d, qdd_d):
+    """tau_ff = M qdd_d + h + g + C qd_d (eq. 16) of the model, minus J^T [0, -W, 0] if known."""
+    arm, loads = arm_of(case, "model"), case["loads"]
     tau = (
         mass_matrix(q_d, arm) @ qdd_d + bias_torques(q_d, qd_d, arm)
-        + gravity_torques(q_d, arm) + row[L.DAMPING : L.DAMPING + 3] * qd_d
+        + gravity_torques(q_d, arm) + _vec(loads, "C") * qd_d
     )  # fmt: skip
-    if row[L.PAYLOAD_KNOWN] == 1.0:
-        tau = tau - jacobian(q_d, arm).T @ np.array([0.0, -row[L.PAYLOAD_FORCE], 0.0])
+    if loads["payload_known"] == 1.0:
+        tau = tau - jacobian(q_d, arm).T @ np.array([0.0, -loads["payload_force"], 0.0])
     return tau
 
 
-def simulate(row):
+def simulate(case):
     """Run one case: (metrics (N_METRICS,), status, trajectory (N + 1, N_TRAJECTORY_COLUMNS))."""
-    row = np.asarray(row, dtype=np.float64)
-    arm = arm_from_row(row)
-    Ts, N, n_sub = row[L.SAMPLING_TIME], int(row[L.N_SAMPLES]), int(row[L.N_SUB])
-    Ir, lam = row[L.ROTOR_INERTIA : L.ROTOR_INERTIA + 3], row[L.POSITION_GAIN]
-    hold = row[L.IMPULSE_MODE] == L.IMPULSE_HOLD
+    plant, sim, law = arm_of(case, "plant"), case["sim"], case["law"]
+    Ts, N, n_sub = sim["sampling_time"], int(sim["n_samples"]), int(sim["n_sub"])
+    Ir, lam = _vec(law, "rotor_inertia"), law["position_gain"]
+    hold = law["impulse_mode"] == L.IMPULSE_HOLD
     h = Ts / n_sub
     col = {name: i for i, name in enumerate(L.TRAJECTORY_COLUMNS)}
     traj = np.full((N + 1, L.N_TRAJECTORY_COLUMNS), np.nan)
 
-    _, q, qd, _ = desired_state(row, 0.0)
+    _, q, qd, _ = desired_state(case, 0.0)
     err = np.zeros((N + 1, 3))
     corr, ff = np.zeros(3), np.zeros(3)
     with np.errstate(all="ignore"):
         for k in range(N + 1):
             t = k * Ts
-            pose_d, q_d, qd_d, qdd_d = desired_state(row, t)
-            pose = forward_kinematics(q, arm)
+            pose_d, q_d, qd_d, qdd_d = desired_state(case, t)
+            pose = forward_kinematics(q, plant)
             err[k] = pose_d - pose
             traj[k, col["t"]] = t
             traj[k, col["x"] : col["x"] + 3] = pose
@@ -277,7 +284,7 @@ def simulate(row):
             traj[k, col["qd_des1"] : col["qd_des1"] + 3] = qd_d
             if k == N:
                 break
-            tau_ff = feedforward(row, q_d, qd_d, qdd_d)
+            tau_ff = feedforward(case, q_d, qd_d, qdd_d)
             imp = Ir * ((qd_d - qd) + lam * (q_d - q))
             traj[k, col["tau_ff1"] : col["tau_ff1"] + 3] = tau_ff
             traj[k, col["impulse1"] : col["impulse1"] + 3] = imp
@@ -288,10 +295,10 @@ def simulate(row):
                     tau = tau_ff + imp / Ts
                 else:
                     tau = tau_ff
-                    qd = qd + np.linalg.solve(mass_matrix(q, arm), imp)
+                    qd = qd + np.linalg.solve(mass_matrix(q, plant), imp)
                 for i in range(n_sub):
-                    disturbed = k * n_sub + i >= row[L.DISTURBANCE_STEP]
-                    q, qd = rk4_step(row, q, qd, h, tau, disturbed)
+                    disturbed = k * n_sub + i >= case["loads"]["disturbance_step"]
+                    q, qd = rk4_step(case, q, qd, h, tau, disturbed)
             except np.linalg.LinAlgError:
                 q = qd = np.full(3, np.nan)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.any(
@@ -312,8 +319,30 @@ def simulate(row):
     return metrics, L.STATUS_OK, traj
 
 
-def make_row(
+def _arm_fields(arm):
+    fields = {"gravity": float(arm.gravity)}
+    for name in ("length", "centroid", "mass", "inertia"):
+        fields.update({f"{name}{j + 1}": float(v) for j, v in enumerate(getattr(arm, name))})
+    return fields
+
+
+def blocks_of(cases):
+    """The engine's parameter blocks (layout.Blocks of (field, case) arrays) of some cases.
+
+    Packed by field name: a field the layout has and a case lacks is a KeyError.
+    """
+    cases = list(cases)
+    return L.Blocks(
+        *(
+            np.array([[float(c[block][f]) for c in cases] for f in fields])
+            for block, fields in zip(L.Blocks._fields, L.BLOCK_FIELDS, strict=True)
+        )
+    )
+
+
+def make_case(
     arm=YANG3R,
+    plant=None,
     start=(1.0, -0.35, 0.0),
     end=(0.3, 0.6, np.pi / 2),
     duration=2.0,
@@ -332,45 +361,45 @@ def make_row(
     disturbance_torque=(0.0, 0.0, 0.0),
     disturbance_force=(0.0, 0.0),
 ):
-    """A parameter row (angles in radians); defaults = the paper's Table 1 case, W = 20 N unknown.
+    """A case (angles in radians); defaults = the paper's Table 1 case, W = 20 N unknown.
 
-    ``rotor_inertia=None`` means the link inertias; ``disturbance_step=None`` means no
-    disturbance (the step index n_samples * n_sub is never reached).
+    ``plant=None`` means the model ``arm``; ``rotor_inertia=None`` means the model's link
+    inertias; ``disturbance_step=None`` means no disturbance (never reached).
     """
     if rotor_inertia is None:
         rotor_inertia = arm.inertia
     if disturbance_step is None:
         disturbance_step = n_samples * n_sub
-    row = np.zeros(L.N_PARAMS)
-    row[L.LENGTH : L.LENGTH + 3] = arm.length
-    row[L.CENTROID : L.CENTROID + 3] = arm.centroid
-    row[L.MASS : L.MASS + 3] = arm.mass
-    row[L.INERTIA : L.INERTIA + 3] = arm.inertia
-    row[L.GRAVITY] = arm.gravity
-    row[L.START : L.START + 3] = start
-    row[L.END : L.END + 3] = end
-    row[L.DURATION] = duration
-    row[L.PROFILE] = profile
-    row[L.ELBOW] = elbow
-    row[L.SAMPLING_TIME] = sampling_time
-    row[L.N_SAMPLES] = n_samples
-    row[L.N_SUB] = n_sub
-    row[L.ROTOR_INERTIA : L.ROTOR_INERTIA + 3] = rotor_inertia
-    row[L.POSITION_GAIN] = position_gain
-    row[L.IMPULSE_MODE] = impulse_mode
-    row[L.DAMPING : L.DAMPING + 3] = damping
-    row[L.PAYLOAD_FORCE] = payload_force
-    row[L.PAYLOAD_KNOWN] = float(payload_known)
-    row[L.DISTURBANCE_STEP] = disturbance_step
-    row[L.DISTURBANCE_TORQUE : L.DISTURBANCE_TORQUE + 3] = disturbance_torque
-    row[L.DISTURBANCE_FORCE : L.DISTURBANCE_FORCE + 2] = disturbance_force
-    return row
+
+    def vec(prefix, values):
+        return {f"{prefix}{j + 1}": float(v) for j, v in enumerate(values)}
+
+    return {
+        "task": {
+            "start_x": start[0], "start_y": start[1], "start_phi": start[2],
+            "end_x": end[0], "end_y": end[1], "end_phi": end[2],
+            "duration": duration, "profile": profile, "elbow": elbow,
+        },
+        "model": _arm_fields(arm),
+        "plant": _arm_fields(arm if plant is None else plant),
+        "law": {
+            "law": L.LAW_IMPULSE, "impulse_mode": impulse_mode,
+            **vec("rotor_inertia", rotor_inertia), "position_gain": position_gain,
+        },
+        "loads": {
+            **vec("C", damping), "payload_force": payload_force,
+            "payload_known": float(payload_known), "disturbance_step": disturbance_step,
+            **vec("disturbance_torque", disturbance_torque),
+            **vec("disturbance_force", disturbance_force),
+        },
+        "sim": {"sampling_time": sampling_time, "n_samples": n_samples, "n_sub": n_sub},
+    }  # fmt: skip
 
 
 if __name__ == "__main__":
     import time
 
-    case = make_row()
+    case = make_case()
     t0 = time.perf_counter()
     values, status, trajectory = simulate(case)
     elapsed = time.perf_counter() - t0

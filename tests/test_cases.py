@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from impulse_sweep import config as cfg
-from impulse_sweep.cases import CaseSpace, case_keys, expand, params_of
+from impulse_sweep.cases import CaseSpace, case_keys, expand, pack
 from impulse_sweep.config import ConfigError
 from impulse_sweep.core import layout
 
@@ -192,11 +192,13 @@ def test_component_paths_reach_the_kernel_parameters():
             }
         }
     )
-    p = params_of(space.table())[0]
-    assert p[layout.DAMPING + 2] == 2.0 * 0.1  # C3 = K3 I3
-    assert p[layout.ROTOR_INERTIA : layout.ROTOR_INERTIA + 3].tolist() == [0.7, 0.6, 0.1]
-    assert p[layout.DISTURBANCE_TORQUE : layout.DISTURBANCE_TORQUE + 3].tolist() == [0, 3, 0]
-    assert p[layout.DISTURBANCE_FORCE : layout.DISTURBANCE_FORCE + 2].tolist() == [4.0, 0.0]
+    b = pack(space.table())
+    assert b.loads[layout.DAMPING + 2, 0] == 2.0 * 0.1  # C3 = K3 I3
+    assert b.law[layout.ROTOR_INERTIA : layout.ROTOR_INERTIA + 3, 0].tolist() == [0.7, 0.6, 0.1]
+    torque = b.loads[layout.DISTURBANCE_TORQUE : layout.DISTURBANCE_TORQUE + 3, 0]
+    assert torque.tolist() == [0, 3, 0]
+    force = b.loads[layout.DISTURBANCE_FORCE : layout.DISTURBANCE_FORCE + 2, 0]
+    assert force.tolist() == [4.0, 0.0]
 
 
 def test_a_swept_scalar_applies_to_all_three_joints():
@@ -231,11 +233,11 @@ def test_kernel_parameters_of_a_case():
         simulation={"sampling_time": 0.02, "t_end": 3.0, "max_step": 0.003},
         disturbance={"time": 0.5},
     )
-    p = params_of(space.table())[0]
-    assert p[layout.N_SAMPLES] == 150
-    assert p[layout.N_SUB] == 7  # ceil(0.02 / 0.003)
-    assert p[layout.END + 2] == np.deg2rad(90.0)  # phi is written in degrees
-    assert p[layout.DISTURBANCE_STEP] == np.ceil(0.5 / (0.02 / 7))
+    b = pack(space.table())
+    assert b.sim[layout.N_SAMPLES, 0] == 150
+    assert b.sim[layout.N_SUB, 0] == 7  # ceil(0.02 / 0.003)
+    assert b.task[layout.END + 2, 0] == np.deg2rad(90.0)  # phi is written in degrees
+    assert b.loads[layout.DISTURBANCE_STEP, 0] == np.ceil(0.5 / (0.02 / 7))
 
 
 def test_set_overrides_the_base_config_before_expansion(tmp_path):
@@ -322,32 +324,32 @@ def test_a_sweep_over_the_limit_is_refused_before_any_axis_value_is_validated(mo
 
 def test_case_ids_keys_are_distinct_and_independent_of_position():
     space = space_of({"grid": {"damping.K": [0.0, 0.5, 1.0], "payload.force": [0.0, 20.0]}})
-    keys = case_keys(params_of(space.table()))
+    keys = case_keys(pack(space.table()))
     assert len(set(keys)) == len(keys) == 6
     assert all(isinstance(k, str) and len(k) == 16 for k in keys)
     # The same resolved case in another sweep (other position, other id) has the same key.
     other = space_of({"grid": {"payload.force": [20.0], "damping.K": [1.0, 0.5]}})
-    other_keys = case_keys(params_of(other.table()))
+    other_keys = case_keys(pack(other.table()))
     assert other_keys == [keys[5], keys[3]]
     # ... and so does the same case written without a sweep.
     alone = space_of(damping={"K": 0.5}, payload={"force": 20.0})
-    assert case_keys(params_of(alone.table())) == [keys[3]]
+    assert case_keys(pack(alone.table())) == [keys[3]]
 
 
 def test_case_key_is_of_the_resolved_case():
     # K = 0.5 resolves to C = K I = (0.5, 0.3, 0.05): the same case, the same key.
     by_k = space_of(damping={"K": 0.5})
     by_c = space_of(damping={"C": [0.5, 0.5 * 0.6, 0.5 * 0.1]})
-    assert case_keys(params_of(by_k.table())) == case_keys(params_of(by_c.table()))
+    assert case_keys(pack(by_k.table())) == case_keys(pack(by_c.table()))
     # Any change of a parameter the kernel sees changes the key.
     changed = space_of(damping={"K": 0.5}, disturbance={"time": 1e-3})
-    assert case_keys(params_of(changed.table())) != case_keys(params_of(by_k.table()))
+    assert case_keys(pack(changed.table())) != case_keys(pack(by_k.table()))
 
 
 def test_case_key_is_the_same_in_another_process():
     code = (
         "from impulse_sweep import load_space; from impulse_sweep.cases import case_keys, "
-        "params_of; print(' '.join(case_keys(params_of(load_space('configs/paper.yaml').table()))))"
+        "pack; print(' '.join(case_keys(pack(load_space('configs/paper.yaml').table()))))"
     )
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = {**os.environ, "PYTHONHASHSEED": "12345"}
@@ -356,6 +358,6 @@ def test_case_key_is_the_same_in_another_process():
     )
     from impulse_sweep import load_space
 
-    here = case_keys(params_of(load_space(os.path.join(root, "configs/paper.yaml")).table()))
+    here = case_keys(pack(load_space(os.path.join(root, "configs/paper.yaml")).table()))
     assert out.stdout.split() == here
     assert len(set(here)) == 60

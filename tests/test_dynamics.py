@@ -319,18 +319,16 @@ def test_lane_accelerations_equal_the_scalar_form(arm, seed):
     # The engine's vectorized accelerations_lanes writes out the formulas of
     # joint_accelerations (which forward_dynamics uses); both must give the same qdd.
     from impulse_sweep.core import dynamics as core
-    from impulse_sweep.core.layout import N_PARAMS
 
     rng = np.random.default_rng(seed)
     n = 19  # more than one vector register, and not a multiple of one: the remainder too
     X = np.vstack([rng.uniform(-np.pi, np.pi, (3, n)), rng.uniform(-5, 5, (3, n))])
     E = rng.uniform(-50, 50, (5, n))
     C = rng.uniform(0, 3, (3, n))
-    row = np.zeros(N_PARAMS)
-    row[:13] = arm.as_array()
-    k = core.arm_constants(row)
+    k = core.arm_constants(arm.as_array()[:, None], 0)
+    K = np.repeat(k[:, None], n, axis=1)  # every lane its own copy of the arm's constants
     out = np.empty((6, n))
-    core.accelerations_lanes(k, X, E, C, out)
+    core.accelerations_lanes(K, X, E, C, out)
     for i in range(n):
         tau = E[:3, i] - C[:, i] * X[3:, i]
         want = core.joint_accelerations(k, *X[:, i], *tau, E[3, i], E[4, i])

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from impulse_sweep.core import engine
+from impulse_sweep.core import engine, plants
 from impulse_sweep.core import layout as L
 from impulse_sweep.core.dynamics import GRAV, arm_constants, energy
 
@@ -27,7 +27,7 @@ NO_TORQUE = (0.0, 0.0, 0.0)
 
 
 def constants(arm=naive.YANG3R):
-    return arm_constants(naive.make_row(arm=arm))
+    return arm_constants(naive.blocks_of([naive.make_case(arm=arm)]).model, 0)
 
 
 def kinetic_constants(k):
@@ -42,7 +42,7 @@ def integrate(k, state, h, n, tau=NO_TORQUE, damping=NO_TORQUE, force=(0.0, 0.0)
     out = np.empty((n + 1, 6))
     out[0] = state
     for i in range(n):
-        state = engine.rk4_step(k, state, h, *tau, *damping, *force)
+        state = plants.rk4_step(k, state, h, *tau, *damping, *force)
         out[i + 1] = state
     return out
 
@@ -65,7 +65,7 @@ INITIAL_STATES = [
 @settings(deadline=None, max_examples=100)
 @given(q=joint_angles, qd=joint_rates, arm=arms)
 def test_energy_matches_reference_kinetic_plus_potential(q, qd, arm):
-    k = arm_constants(naive.make_row(arm=arm))
+    k = constants(arm)
     expected = naive.kinetic_energy(q, qd, arm) + naive.potential_energy(q, arm)
     reach = sum(arm.length)
     # Two exact formulas; the energy scale is kinetic (M ~ m reach^2, |qd|^2) plus potential
@@ -101,20 +101,20 @@ def test_free_undamped_energy_is_conserved(gravity, state):
 
 
 def test_rk4_step_matches_reference_step():
-    row = naive.make_row(
+    row = naive.make_case(
         payload_force=20.0,
         damping=(0.5, 0.3, 0.1),
         disturbance_torque=(1.0, -2.0, 0.5),
         disturbance_force=(5.0, -7.0),
     )
-    k = arm_constants(row)
+    k = arm_constants(naive.blocks_of([row]).model, 0)
     q, qd = np.array([0.3, -1.0, 0.5]), np.array([1.0, -2.0, 3.0])
     tau = np.array([30.0, -10.0, 4.0])
     for disturbed in (False, True):
         fx, fy, t = 0.0, -20.0, tau.copy()
         if disturbed:
             fx, fy, t = fx + 5.0, fy - 7.0, t + np.array([1.0, -2.0, 0.5])
-        got = engine.rk4_step(k, (*q, *qd), 1e-3, *t, 0.5, 0.3, 0.1, fx, fy)
+        got = plants.rk4_step(k, (*q, *qd), 1e-3, *t, 0.5, 0.3, 0.1, fx, fy)
         q_ref, qd_ref = naive.rk4_step(row, q, qd, 1e-3, tau, disturbed)
         # One step of the same scheme on two exact right-hand sides: rounding, 1e-12 relative
         # (rates ~ 3 rad/s set the atol scale).
@@ -177,7 +177,7 @@ def case(t_end=None, max_step=1e-3, disturbance_time=None, sampling_time=0.005, 
     step = None
     if disturbance_time is not None:
         step = math.ceil(disturbance_time / (sampling_time / n_sub) - 1e-9)
-    return naive.make_row(
+    return naive.make_case(
         duration=duration,
         sampling_time=sampling_time,
         n_samples=n_samples,
@@ -250,36 +250,37 @@ CASES = {
 
 
 def test_cases_cover_every_option():
-    rows = np.array(list(CASES.values()))
-    n_total = rows[:, L.N_SAMPLES] * rows[:, L.N_SUB]
-    disturbed = rows[:, L.DISTURBANCE_STEP] < n_total
-    t_end = rows[:, L.N_SAMPLES] * rows[:, L.SAMPLING_TIME]
-    assert set(rows[:, L.PROFILE]) == {L.PROFILE_QUINTIC, L.PROFILE_CUBIC}
-    assert set(rows[:, L.ELBOW]) == {1.0, -1.0}
-    assert set(rows[:, L.IMPULSE_MODE]) == {L.IMPULSE_INSTANT, L.IMPULSE_HOLD}
-    assert set(rows[:, L.SAMPLING_TIME]) == {0.02, 0.01, 0.005}
-    assert (rows[:, L.N_SUB] == 1).any() and (rows[:, L.N_SUB] > 1).any()
-    assert (rows[:, L.POSITION_GAIN] > 0).any()
-    assert (t_end > rows[:, L.DURATION] * (1 + 1e-9)).any()
-    weight, known = rows[:, L.PAYLOAD_FORCE], rows[:, L.PAYLOAD_KNOWN]
+    b = naive.blocks_of(CASES.values())
+    n_total = b.sim[L.N_SAMPLES] * b.sim[L.N_SUB]
+    disturbed = b.loads[L.DISTURBANCE_STEP] < n_total
+    t_end = b.sim[L.N_SAMPLES] * b.sim[L.SAMPLING_TIME]
+    assert set(b.task[L.PROFILE]) == {L.PROFILE_QUINTIC, L.PROFILE_CUBIC}
+    assert set(b.task[L.ELBOW]) == {1.0, -1.0}
+    assert set(b.law[L.IMPULSE_MODE]) == {L.IMPULSE_INSTANT, L.IMPULSE_HOLD}
+    assert set(b.sim[L.SAMPLING_TIME]) == {0.02, 0.01, 0.005}
+    assert (b.sim[L.N_SUB] == 1).any() and (b.sim[L.N_SUB] > 1).any()
+    assert (b.law[L.POSITION_GAIN] > 0).any()
+    assert (t_end > b.task[L.DURATION] * (1 + 1e-9)).any()
+    weight, known = b.loads[L.PAYLOAD_FORCE], b.loads[L.PAYLOAD_KNOWN]
     assert ((weight > 0) & (known == 1)).any() and ((weight > 0) & (known == 0)).any()
     assert (weight == 0).any()
-    damping = rows[:, L.DAMPING : L.DAMPING + 3]
-    assert (np.ptp(damping, axis=1) > 0).any()  # per-joint values
-    rotor = rows[:, L.ROTOR_INERTIA : L.ROTOR_INERTIA + 3]
-    assert (np.abs(rotor - rows[:, L.INERTIA : L.INERTIA + 3]).max(axis=1) > 0).any()
-    torque = np.abs(rows[:, L.DISTURBANCE_TORQUE : L.DISTURBANCE_TORQUE + 3]).max(axis=1) > 0
-    force = np.abs(rows[:, L.DISTURBANCE_FORCE : L.DISTURBANCE_FORCE + 2]).max(axis=1) > 0
-    mid_run = disturbed & (rows[:, L.DISTURBANCE_STEP] > 0)
+    damping = b.loads[L.DAMPING : L.DAMPING + 3]
+    assert (np.ptp(damping, axis=0) > 0).any()  # per-joint values
+    rotor = b.law[L.ROTOR_INERTIA : L.ROTOR_INERTIA + 3]
+    assert (np.abs(rotor - b.model[L.INERTIA : L.INERTIA + 3]).max(axis=0) > 0).any()
+    torque = np.abs(b.loads[L.DISTURBANCE_TORQUE : L.DISTURBANCE_TORQUE + 3]).max(axis=0) > 0
+    force = np.abs(b.loads[L.DISTURBANCE_FORCE : L.DISTURBANCE_FORCE + 2]).max(axis=0) > 0
+    mid_run = disturbed & (b.loads[L.DISTURBANCE_STEP] > 0)
     assert (mid_run & torque).any() and (mid_run & force).any()
     # One disturbance starts strictly inside a sampling interval.
-    assert (disturbed & (rows[:, L.DISTURBANCE_STEP] % rows[:, L.N_SUB] != 0)).any()
+    assert (disturbed & (b.loads[L.DISTURBANCE_STEP] % b.sim[L.N_SUB] != 0)).any()
 
 
 def run(row, record=True):
     metrics = np.empty(L.N_METRICS)
-    trajectory = np.empty((int(row[L.N_SAMPLES]) + 1 if record else 0, L.N_TRAJECTORY_COLUMNS))
-    status = engine.simulate(row, metrics, trajectory)
+    n_rows = int(row["sim"]["n_samples"]) + 1 if record else 0
+    trajectory = np.empty((n_rows, L.N_TRAJECTORY_COLUMNS))
+    status = engine.simulate(naive.blocks_of([row]), metrics, trajectory)
     return metrics, status, trajectory
 
 
@@ -408,20 +409,20 @@ def test_divergence_by_the_rate_threshold(rotor_inertia, joint):
     # Redo the failing interval with the reference's pieces: the state is finite and exactly
     # this joint's rate is past 1e3 rad/s.
     q, qd = last[7:10], last[13:16]
-    _, q_d, qd_d, _ = naive.desired_state(row, (first - 1) * row[L.SAMPLING_TIME])
-    arm = naive.arm_from_row(row)
-    impulse = row[L.ROTOR_INERTIA : L.ROTOR_INERTIA + 3] * (qd_d - qd)  # lambda = 0 here
+    ts, n_sub = row["sim"]["sampling_time"], int(row["sim"]["n_sub"])
+    _, q_d, qd_d, _ = naive.desired_state(row, (first - 1) * ts)
+    arm = naive.arm_of(row)
+    impulse = np.array(rotor_inertia) * (qd_d - qd)  # lambda = 0 here
     # Same J_k as recorded: rounding of O(1e2) rates times O(10) inertias.
     assert_allclose(impulse, last[22:25], rtol=1e-12, atol=1e-10)
     qd = qd + np.linalg.solve(naive.mass_matrix(q, arm), impulse)
-    h = row[L.SAMPLING_TIME] / row[L.N_SUB]
-    for _ in range(int(row[L.N_SUB])):
+    h = ts / n_sub
+    for _ in range(n_sub):
         q, qd = naive.rk4_step(row, q, qd, h, last[19:22], False)
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd))
     assert list(np.abs(qd) > L.DIVERGENCE_RATE) == [j == joint for j in range(3)]
     # The run stopped right there: the case cut one interval earlier finishes fine.
-    shorter = row.copy()
-    shorter[L.N_SAMPLES] = first - 1
+    shorter = {**row, "sim": {**row["sim"], "n_samples": first - 1}}
     metrics, status, _ = run(shorter)
     assert status == L.STATUS_OK and np.all(np.isfinite(metrics))
 
@@ -429,11 +430,16 @@ def test_divergence_by_the_rate_threshold(rotor_inertia, joint):
 # ---------------------------------------------------------------- path_failure
 
 
+def failure(row):
+    b = naive.blocks_of([row])
+    return engine.path_failure(b.task, b.model, b.sim, 0)
+
+
 def first_bad_sample(row):
     """Index of the first sample where the reference's desired_state raises, else -1."""
-    for k in range(int(row[L.N_SAMPLES]) + 1):
+    for k in range(int(row["sim"]["n_samples"]) + 1):
         try:
-            naive.desired_state(row, k * row[L.SAMPLING_TIME])
+            naive.desired_state(row, k * row["sim"]["sampling_time"])
         except ValueError:
             return k
     return -1
@@ -443,7 +449,7 @@ def test_path_failure_accepts_the_paper_path():
     for elbow in (1.0, -1.0):
         for ts in (0.005, 0.01, 0.02):
             row = case(sampling_time=ts, elbow=elbow, t_end=3.0)
-            assert engine.path_failure(row) == -1
+            assert failure(row) == -1
 
 
 @pytest.mark.parametrize(
@@ -455,9 +461,9 @@ def test_path_failure_accepts_the_paper_path():
 )
 def test_path_failure_finds_first_bad_sample(end, expected):
     row = case(end=end, t_end=2.5)  # samples past T hold the bad end pose
-    index = engine.path_failure(row)
+    index = failure(row)
     assert index == first_bad_sample(row)
-    n_duration = round(row[L.DURATION] / row[L.SAMPLING_TIME])
+    n_duration = round(row["task"]["duration"] / row["sim"]["sampling_time"])
     if expected == "inside":
         assert 0 < index < n_duration
     else:
@@ -466,13 +472,13 @@ def test_path_failure_finds_first_bad_sample(end, expected):
 
 def test_path_failure_unreachable_start():
     # Wrist at the base, inside the unreachable disc of radius l1 - l2 = 0.1 m.
-    assert engine.path_failure(case(start=(0.15, 0.0, 0.0))) == 0
-    assert engine.path_failure(case(start=(3.0, 0.0, 0.0))) == 0
+    assert failure(case(start=(0.15, 0.0, 0.0))) == 0
+    assert failure(case(start=(3.0, 0.0, 0.0))) == 0
 
 
 # ---------------------------------------------------------------- simulate_many determinism
 
-BATCH = np.array([*CASES.values(), *DIVERGING.values()])
+BATCH = [*CASES.values(), *DIVERGING.values()]
 
 
 @functools.cache
@@ -481,10 +487,10 @@ def one_by_one():
     return np.array([m for m, _, _ in rows]), np.array([s for _, s, _ in rows])
 
 
-def run_many(params):
-    metrics = np.empty((params.shape[0], L.N_METRICS))
-    status = np.empty(params.shape[0], dtype=np.int64)
-    engine.simulate_many(params, metrics, status)
+def run_many(cases):
+    metrics = np.empty((len(cases), L.N_METRICS))
+    status = np.empty(len(cases), dtype=np.int64)
+    engine.simulate_many(naive.blocks_of(cases), metrics, status)
     return metrics, status
 
 
@@ -503,19 +509,19 @@ def test_simulate_many_equals_simulate_whole_block():
 @settings(deadline=None, max_examples=25)
 @given(data=st.data())
 def test_simulate_many_any_block_split_and_order(data):
-    n = BATCH.shape[0]
+    n = len(BATCH)
     order = np.array(data.draw(st.permutations(range(n))))
     cuts = sorted(data.draw(st.sets(st.integers(1, n - 1), max_size=n - 1)))
     expected_metrics, expected_status = one_by_one()
     for block in np.split(order, cuts):
-        got_metrics, got_status = run_many(np.ascontiguousarray(BATCH[block]))
+        got_metrics, got_status = run_many([BATCH[i] for i in block])
         assert np.array_equal(got_status, expected_status[block])
         assert np.array_equal(got_metrics, expected_metrics[block], equal_nan=True)
 
 
 # A sweep-like block: many rows with the same sample and substep counts (so an implementation
 # that batches such rows puts them side by side), one of them diverging mid-run.
-SWEEP = np.array(
+SWEEP = (
     [
         case(
             duration=0.5, damping=K * LINK_INERTIA, payload_known=bool(i % 2), position_gain=0.5 * i
@@ -533,28 +539,29 @@ def sweep_one_by_one():
 
 
 def test_sweep_block_shares_counts():
-    assert len(set(SWEEP[:, L.N_SAMPLES])) == 1 and len(set(SWEEP[:, L.N_SUB])) == 1
+    b = naive.blocks_of(SWEEP)
+    assert len(set(b.sim[L.N_SAMPLES])) == 1 and len(set(b.sim[L.N_SUB])) == 1
     assert list(sweep_one_by_one()[1]).count(L.STATUS_DIVERGED) == 1
 
 
 @settings(deadline=None, max_examples=25)
 @given(data=st.data())
 def test_simulate_many_sweep_block_any_split_and_order(data):
-    n = SWEEP.shape[0]
+    n = len(SWEEP)
     order = np.array(data.draw(st.permutations(range(n))))
     cuts = sorted(data.draw(st.sets(st.integers(1, n - 1), max_size=4)))
     expected_metrics, expected_status = sweep_one_by_one()
     for block in np.split(order, cuts):
-        got_metrics, got_status = run_many(np.ascontiguousarray(SWEEP[block]))
+        got_metrics, got_status = run_many([SWEEP[i] for i in block])
         assert np.array_equal(got_status, expected_status[block])
         assert np.array_equal(got_metrics, expected_metrics[block], equal_nan=True)
 
 
 def test_simulate_many_repeated_rows_and_empty_block():
     row = SWEEP[3]
-    metrics, status = run_many(np.tile(row, (11, 1)))
+    metrics, status = run_many([row] * 11)
     single, single_status, _ = run(row, record=False)
     assert np.all(status == single_status)
     assert all(np.array_equal(m, single) for m in metrics)
-    empty_metrics, empty_status = run_many(np.empty((0, L.N_PARAMS)))
+    empty_metrics, empty_status = run_many([])
     assert empty_metrics.shape == (0, L.N_METRICS) and empty_status.shape == (0,)

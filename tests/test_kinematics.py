@@ -216,8 +216,11 @@ def test_time_scaling_boundary_values(profile):
         )
 
 
-def path_row(profile, elbow):
-    return naive.make_row(profile=profile, elbow=elbow)
+def path_blocks(profile, elbow):
+    """The paper's path as one-lane blocks, with its task fields as (start, end, T)."""
+    b = naive.blocks_of([naive.make_case(profile=profile, elbow=elbow)])
+    task = b.task[:, 0]
+    return b, task[L.START : L.START + 3], task[L.END : L.END + 3], task[L.DURATION]
 
 
 @settings(deadline=None, max_examples=60)
@@ -228,9 +231,7 @@ def path_row(profile, elbow):
 )
 def test_desired_motion_is_the_time_derivative_of_ik(frac, profile, elbow):
     """qd_d = J^-1 V (eq. 24) and qdd_d = J^-1 (A - Jdot qd_d) (eq. 25) are d/dt of IK(pose(t))."""
-    row = path_row(profile, elbow)
-    T = row[L.DURATION]
-    start, end = row[L.START : L.START + 3], row[L.END : L.END + 3]
+    b, start, end, T = path_blocks(profile, elbow)
     name = "up" if elbow == 1.0 else "down"
 
     def q_of(t):
@@ -238,7 +239,7 @@ def test_desired_motion_is_the_time_derivative_of_ik(frac, profile, elbow):
 
     t = frac * T
     out = np.empty(12)
-    assert desired_state(row, t, out)
+    assert desired_state(b.task, b.model, 0, t, out)
     # Pose on the straight line and q by IK: same formulas, rounding only.
     assert_allclose(
         out[:3], start + (end - start) * profile_s(t / T, profile), rtol=1e-13, atol=1e-13
@@ -257,11 +258,10 @@ def test_desired_motion_is_the_time_derivative_of_ik(frac, profile, elbow):
 
 
 def test_desired_motion_holds_at_the_end_pose():
-    row = path_row(L.PROFILE_QUINTIC, 1.0)
-    end = row[L.END : L.END + 3]
-    for t in (row[L.DURATION], row[L.DURATION] + 0.37):
+    b, _, end, T = path_blocks(L.PROFILE_QUINTIC, 1.0)
+    for t in (T, T + 0.37):
         out = np.empty(12)
-        assert desired_state(row, t, out)
+        assert desired_state(b.task, b.model, 0, t, out)
         # start + (end - start) * 1 may differ from end by one rounding: 1e-15 absolute.
         assert_allclose(out[:3], end, rtol=0, atol=1e-15)
         assert_allclose(out[3:6], inverse_kinematics(*end), rtol=0, atol=1e-13)

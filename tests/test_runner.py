@@ -255,9 +255,9 @@ def test_config_yaml_round_trips(tmp_path):
     assert runner.config_hash(again) == runner.config_hash(as_run) == manifest["config_hash"]
     assert again.config == as_run.config
     pd.testing.assert_frame_equal(again.table(), as_run.table())
-    from impulse_sweep.cases import case_keys, params_of
+    from impulse_sweep.cases import case_keys, pack
 
-    assert case_keys(params_of(again.table())) == read(out)["case_key"].tolist()
+    assert case_keys(pack(again.table())) == read(out)["case_key"].tolist()
     # Rerunning from the written config.yaml resumes the same dataset (the same config).
     rerun = invoke("run", out / "config.yaml", "--out", out, "-j", "1")
     assert rerun.exit_code == 0, rerun.output

@@ -27,11 +27,11 @@ N_CONSTANTS = 16
 
 
 @jit
-def arm_constants(params):
-    """Mass-distribution constants (beta, gamma, I, g, l) of one case's parameter row."""
-    l1, l2, l3 = params[LENGTH], params[LENGTH + 1], params[LENGTH + 2]
-    r1, r2, r3 = params[CENTROID], params[CENTROID + 1], params[CENTROID + 2]
-    m1, m2, m3 = params[MASS], params[MASS + 1], params[MASS + 2]
+def arm_constants(arm, i):
+    """Mass-distribution constants (beta, gamma, I, g, l) of lane i of an arm block."""
+    l1, l2, l3 = arm[LENGTH, i], arm[LENGTH + 1, i], arm[LENGTH + 2, i]
+    r1, r2, r3 = arm[CENTROID, i], arm[CENTROID + 1, i], arm[CENTROID + 2, i]
+    m1, m2, m3 = arm[MASS, i], arm[MASS + 1, i], arm[MASS + 2, i]
     k = np.empty(N_CONSTANTS)
     k[B11] = m1 * r1 * r1 + (m2 + m3) * l1 * l1
     k[B12] = (m2 * r2 + m3 * l2) * l1
@@ -42,10 +42,17 @@ def arm_constants(params):
     k[G1] = m1 * r1 + (m2 + m3) * l1
     k[G2] = m2 * r2 + m3 * l2
     k[G3] = m3 * r3
-    k[I1], k[I2], k[I3] = params[INERTIA], params[INERTIA + 1], params[INERTIA + 2]
-    k[GRAV] = params[GRAVITY]
+    k[I1], k[I2], k[I3] = arm[INERTIA, i], arm[INERTIA + 1, i], arm[INERTIA + 2, i]
+    k[GRAV] = arm[GRAVITY, i]
     k[L1], k[L2], k[L3] = l1, l2, l3
     return k
+
+
+@jit
+def arm_constants_lanes(arm, out):
+    """out (N_CONSTANTS, n): the constants of every lane of an arm block (ARM_FIELDS, n)."""
+    for i in range(arm.shape[1]):
+        out[:, i] = arm_constants(arm, i)
 
 
 @jit
@@ -179,21 +186,22 @@ def energy(k, q1, q2, q3, qd1, qd2, qd3):
 
 
 @jit
-def accelerations_lanes(k, X, E, C, out):
-    """d/dt of many states of one arm: the damped plant of eq. 19, vectorized across lanes.
+def accelerations_lanes(K, X, E, C, out):
+    """d/dt of many states: the damped rigid plant of eq. 19, vectorized across lanes.
 
-    k: constants of the arm (shared by every lane); X (6, n): q1..3, qd1..3 per lane;
+    K (N_CONSTANTS, n): the constants of each lane's arm; X (6, n): q1..3, qd1..3 per lane;
     E (5, n): joint torques and tip force (fx, fy); C (3, n): joint damping; out (6, n): qd and
     qdd. The formulas of `joint_accelerations` and its helpers, written out in the loop body:
     LLVM inlines only small calls (`sincos`, `solve_symmetric`) there, and a loop with a call
     left in it, or tuples of tuples, is not vectorized (measured: 0.23 ms per paper case
-    written out, 0.44 ms through the helpers). The tests hold the two forms equal.
+    written out, 0.44 ms through the helpers). The tests hold the two forms equal, and check
+    that the loop compiles to a vector body.
     """
-    d11, d22, d33 = k[B11] + k[I1], k[B22] + k[I2], k[B33] + k[I3]
-    b12, b13, b23 = k[B12], k[B13], k[B23]
-    g1, g2, g3 = k[GRAV] * k[G1], k[GRAV] * k[G2], k[GRAV] * k[G3]
-    l1, l2, l3 = k[L1], k[L2], k[L3]
     for i in range(X.shape[1]):
+        d11, d22, d33 = K[B11, i] + K[I1, i], K[B22, i] + K[I2, i], K[B33, i] + K[I3, i]
+        b12, b13, b23 = K[B12, i], K[B13, i], K[B23, i]
+        g1, g2, g3 = K[GRAV, i] * K[G1, i], K[GRAV, i] * K[G2, i], K[GRAV, i] * K[G3, i]
+        l1, l2, l3 = K[L1, i], K[L2, i], K[L3, i]
         a2 = X[0, i] + X[1, i]
         s1, c1 = sincos(X[0, i])
         s2, c2 = sincos(a2)

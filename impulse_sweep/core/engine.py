@@ -1,168 +1,174 @@
 """The case loop: sampled computed-torque feedforward plus impulse feedback (Fig. 1).
 
 Cases run LANES at a time in lockstep, so the RK4 loop, the hot part, is vectorized across
-cases (`accelerations_lanes`). `simulate_many` groups rows that share the arm, N and n_sub and
-pads a group's last block with copies of its last row; `simulate` runs one case in a block of
-copies of itself. Every case therefore takes the same code path whatever block it lands in,
-and its results are bit-identical for any chunking, order or job count.
+cases (`dynamics.accelerations_lanes`). Every parameter is per lane (`layout.Blocks`, arrays
+shaped (field, lane)), arms included, so any cases can share a block; only what changes the
+shape of the loop (N samples, n_sub substeps) keys one. `simulate_many` groups the cases by
+those and pads a group's last block with copies of its last case; `simulate` runs one case in
+a block of copies of itself. Every case therefore takes the same code path whatever block it
+lands in, and its results are bit-identical for any chunking, order or job count.
+
+The caller allocates the plant state, the controller's memory and the scratch
+(`Workspace`, from `workspace(n)`); the kernels only fill them.
 """
+
+from collections import namedtuple
 
 import numpy as np
 
-from .dynamics import accelerations_lanes, arm_constants, impulse_response, inverse_dynamics
+from .dynamics import N_CONSTANTS, arm_constants_lanes, impulse_response
 from .jit import jit
 from .kinematics import desired_state, tip_pose
+from .laws import feedforward, impulse_law
 from .layout import (
+    CONTROL_STATE,
     CORRECTION_IMPULSE,
     DAMPING,
+    DESIRED_POSE,
+    DESIRED_Q,
+    DESIRED_QD,
     DISTURBANCE_FORCE,
     DISTURBANCE_STEP,
     DISTURBANCE_TORQUE,
     DIVERGENCE_RATE,
     FEEDFORWARD_IMPULSE,
     FINAL_ERR,
+    HELD_TORQUE,
     IMPULSE_HOLD,
     IMPULSE_MODE,
     IMPULSE_RATIO,
     LENGTH,
+    N_DESIRED,
     N_SAMPLES,
     N_SUB,
     N_TRAJECTORY_COLUMNS,
-    PATH_FIELDS,
     PAYLOAD_FORCE,
-    PAYLOAD_KNOWN,
     PEAK_ERR,
-    POSITION_GAIN,
+    RIGID_STATE,
     RMS_ERR,
-    ROTOR_INERTIA,
     SAMPLING_TIME,
     STATUS_DIVERGED,
     STATUS_OK,
     TOTAL_IMPULSE,
+    TR_IMPULSE,
+    TR_POSE,
+    TR_POSE_DES,
+    TR_Q,
+    TR_Q_DES,
+    TR_QD,
+    TR_QD_DES,
+    TR_T,
+    TR_TAU_FF,
+    Blocks,
 )
+from .plants import rk4_lanes
 
 # Cases advanced in lockstep. 16 doubles fill four AVX2 or two AVX-512 registers twice over;
 # fewer lanes leave LLVM's vectorized loop too short to pay for itself (docs/performance.md).
 LANES = 16
 
+# What a block of n lanes works in: the plant state S (q1..3, qd1..3), the controller's
+# memory, and scratch (desired states, arm constants, RK4 inputs, stages and derivatives).
+Workspace = namedtuple(
+    "Workspace", "state control desired model_k plant_k damping inputs stage derivs"
+)
+
 
 @jit
-def path_failure(params):
-    """Index of the first sample whose desired pose is unreachable or singular, else -1."""
-    desired = np.empty(12)
-    for k in range(int(params[N_SAMPLES]) + 1):
-        if not desired_state(params, k * params[SAMPLING_TIME], desired):
+def workspace(n):
+    """A Workspace for blocks of n lanes."""
+    return Workspace(
+        np.empty((RIGID_STATE, n)),
+        np.empty((CONTROL_STATE, n)),
+        np.empty((n, N_DESIRED)),
+        np.empty((N_CONSTANTS, n)),
+        np.empty((N_CONSTANTS, n)),
+        np.empty((3, n)),
+        np.empty((5, n)),
+        np.empty((RIGID_STATE, n)),
+        np.empty((4, RIGID_STATE, n)),
+    )
+
+
+@jit
+def path_failure(task, arm, sim, i):
+    """Index of the first sample whose desired pose of lane i is unreachable, else -1."""
+    desired = np.empty(N_DESIRED)
+    for k in range(int(sim[N_SAMPLES, i]) + 1):
+        if not desired_state(task, arm, i, k * sim[SAMPLING_TIME, i], desired):
             return k
     return -1
 
 
 @jit
-def rk4_lanes(k, S, E, C, h, X, D):
-    """One classic RK4 step of every lane, in place on the states S (6, n) of one arm.
-
-    E (5, n): joint torques and tip force, constant over the step; C (3, n): damping;
-    h (n,): step; X (6, n) and D (4, 6, n): scratch for the stage states and derivatives.
-    """
-    n = S.shape[1]
-    accelerations_lanes(k, S, E, C, D[0])
-    for stage, weight in ((1, 0.5), (2, 0.5), (3, 1.0)):
-        for j in range(6):
-            for i in range(n):
-                X[j, i] = S[j, i] + weight * h[i] * D[stage - 1, j, i]
-        accelerations_lanes(k, X, E, C, D[stage])
-    for j in range(6):
-        for i in range(n):
-            S[j, i] += h[i] / 6.0 * (D[0, j, i] + 2.0 * (D[1, j, i] + D[2, j, i]) + D[3, j, i])
-
-
-@jit
-def rk4_step(k, state, h, tau1, tau2, tau3, c1, c2, c3, fx, fy):
-    """One RK4 step of one arm, a single lane of `rk4_lanes`; state = (q1..3, qd1..3)."""
-    S = np.empty((6, 1))
-    for j in range(6):
-        S[j, 0] = state[j]
-    E = np.array([[tau1], [tau2], [tau3], [fx], [fy]])
-    C = np.array([[c1], [c2], [c3]])
-    rk4_lanes(k, S, E, C, np.array([h]), np.empty((6, 1)), np.empty((4, 6, 1)))
-    return S[0, 0], S[1, 0], S[2, 0], S[3, 0], S[4, 0], S[5, 0]
-
-
-@jit
-def simulate_lanes(params, metrics, status, trajectory):
-    """Run a block of LANES cases in lockstep; they must share the arm, N_SAMPLES and N_SUB.
-
-    params (LANES, N_PARAMS) in; metrics (LANES, N_METRICS) and status (LANES,) out; if
-    trajectory (N+1, 25) has rows, lane 0's samples are recorded into it. A lane whose state
-    is not finite, or whose joint rate exceeds DIVERGENCE_RATE, after a sampling interval is
-    STATUS_DIVERGED and its metrics NaN. Lanes never mix: each is computed with the same
-    operations as it would be alone.
-    """
-    n = params.shape[0]
-    n_samples = int(params[0, N_SAMPLES])
-    n_sub = int(params[0, N_SUB])
-    record = trajectory.shape[0] > 0
-    k = arm_constants(params[0])
-    ts = params[:, SAMPLING_TIME].copy()
-    h = ts / n_sub
-    C = np.ascontiguousarray(params[:, DAMPING : DAMPING + 3].T)
-    S = np.empty((6, n))  # q1, q2, q3, qd1, qd2, qd3 per lane
-    T = np.empty((3, n))  # joint torque held over the sampling interval
-    E = np.empty((5, n))  # joint torque and tip force over one substep
-    X = np.empty((6, n))
-    D = np.empty((4, 6, n))
-    desired = np.empty((n, 12))
-    alive = np.ones(n, dtype=np.bool_)
-    same_path = True  # do all lanes follow one desired motion (path, timing, arm lengths)?
+def _same_path(b):
+    """Do all lanes follow one desired motion (task, arm lengths, sampling time)?"""
+    n = b.task.shape[1]
     for i in range(1, n):
-        for field in PATH_FIELDS:
-            same_path = same_path and params[i, field] == params[0, field]
+        for f in range(b.task.shape[0]):
+            if b.task[f, i] != b.task[f, 0]:
+                return False
+        for f in range(LENGTH, LENGTH + 3):
+            if b.model[f, i] != b.model[f, 0]:
+                return False
+        if b.sim[SAMPLING_TIME, i] != b.sim[SAMPLING_TIME, 0]:
+            return False
+    return True
+
+
+@jit
+def simulate_lanes(b, w, metrics, status, trajectory):
+    """Run a block of cases in lockstep; they must share N_SAMPLES and N_SUB.
+
+    b: Blocks of (field, n) arrays; w: a Workspace of n lanes; metrics (n, N_METRICS) and
+    status (n,) out; if trajectory (N+1, 25) has rows, lane 0's samples are recorded into it.
+    A lane whose state is not finite, or whose joint rate exceeds DIVERGENCE_RATE, after a
+    sampling interval is STATUS_DIVERGED and its metrics NaN. Lanes never mix: each is
+    computed with the same operations as it would be alone.
+    """
+    n = b.sim.shape[1]
+    n_samples = int(b.sim[N_SAMPLES, 0])
+    n_sub = int(b.sim[N_SUB, 0])
+    record = trajectory.shape[0] > 0
+    arm_constants_lanes(b.model, w.model_k)
+    arm_constants_lanes(b.plant, w.plant_k)
+    ts = b.sim[SAMPLING_TIME].copy()
+    h = ts / n_sub
+    S, C, E = w.state, w.damping, w.inputs
+    C[:] = b.loads[DAMPING : DAMPING + 3]
+    alive = np.ones(n, dtype=np.bool_)
+    same_path = _same_path(b)
     for i in range(n):
-        desired_state(params[i], 0.0, desired[i])
-        S[:, i] = desired[i, 3:9]
+        desired_state(b.task, b.model, i, 0.0, w.desired[i])
+        S[:, i] = w.desired[i, DESIRED_Q : DESIRED_QD + 3]
     metrics[:] = 0.0
     status[:] = STATUS_OK
 
     for step in range(n_samples + 1):
         for i in range(n):
-            p = params[i]
-            d = desired[i]
+            d = w.desired[i]
             if i > 0 and same_path:  # the same inputs give the same bits: compute once
-                d[:] = desired[0]
+                d[:] = w.desired[0]
             else:
-                desired_state(p, step * ts[i], d)
-            pose = tip_pose(p[LENGTH], p[LENGTH + 1], p[LENGTH + 2], S[0, i], S[1, i], S[2, i])
-            for j in range(3):
-                err = abs(d[j] - pose[j])
-                metrics[i, PEAK_ERR + j] = max(metrics[i, PEAK_ERR + j], err)
-                metrics[i, RMS_ERR + j] += err * err
-                metrics[i, FINAL_ERR + j] = err
-            if record and i == 0:
-                row = trajectory[step]
-                row[0] = step * ts[0]
-                row[1], row[2], row[3] = pose
-                row[4:7] = d[0:3]
-                row[7:10] = S[0:3, 0]
-                row[10:13] = d[3:6]
-                row[13:16] = S[3:6, 0]
-                row[16:19] = d[6:9]
-                row[19:25] = np.nan
+                desired_state(b.task, b.model, i, step * ts[i], d)
+            _track(b.plant, i, d, S, metrics[i])
+        if record:
+            _record_state(trajectory[step], step * ts[0], b.plant, w.desired[0], S)
         if step == n_samples:
             break
         for i in range(n):
-            ff_and_impulse = _control(params[i], k, desired[i], S, T, i, metrics[i])
+            d = w.desired[i]
+            ff1, ff2, ff3 = feedforward(w.model_k[:, i], b.loads, i, d)
+            j1, j2, j3 = impulse_law(b.law, i, d, S)
+            _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
+            _apply(b.law, i, w.plant_k[:, i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
             if record and i == 0:
-                for j in range(6):
-                    trajectory[step, 19 + j] = ff_and_impulse[j]
+                row = trajectory[step]
+                row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
+                row[TR_IMPULSE], row[TR_IMPULSE + 1], row[TR_IMPULSE + 2] = j1, j2, j3
         for sub in range(n_sub):
-            global_sub = step * n_sub + sub
-            for i in range(n):  # the disturbance acts from its first substep on (spec 5)
-                p = params[i]
-                on = global_sub >= p[DISTURBANCE_STEP]
-                for j in range(3):
-                    E[j, i] = T[j, i] + (p[DISTURBANCE_TORQUE + j] if on else 0.0)
-                E[3, i] = p[DISTURBANCE_FORCE] if on else 0.0
-                E[4, i] = (p[DISTURBANCE_FORCE + 1] if on else 0.0) - p[PAYLOAD_FORCE]
-            rk4_lanes(k, S, E, C, h, X, D)
+            _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
+            rk4_lanes(w.plant_k, S, E, C, h, w.stage, w.derivs)
         for i in range(n):
             if alive[i] and not _bounded(S[:, i]):
                 alive[i] = False
@@ -177,36 +183,71 @@ def simulate_lanes(params, metrics, status, trajectory):
 
 
 @jit
-def _control(p, k, d, S, T, i, m):
-    """Controller of lane i at a sample: feedforward (eq. 16) and impulse (eqs. 20-22).
-
-    Sets the held torque T[:, i], applies an instant impulse to the rates S[3:6, i], adds the
-    impulses to the sums in m, and returns (tau_ff, J_k) for recording.
-    """
-    ff_fy = -p[PAYLOAD_FORCE] if p[PAYLOAD_KNOWN] == 1.0 else 0.0
-    ff1, ff2, ff3 = inverse_dynamics(
-        k, d[3], d[4], d[5], d[6], d[7], d[8], d[9], d[10], d[11], 0.0, ff_fy
+def _track(plant, i, d, S, m):
+    """Tip error of lane i against the desired pose: the peak, final and RMS sums."""
+    pose = tip_pose(
+        plant[LENGTH, i], plant[LENGTH + 1, i], plant[LENGTH + 2, i], S[0, i], S[1, i], S[2, i]
     )
-    ff1 += p[DAMPING] * d[6]
-    ff2 += p[DAMPING + 1] * d[7]
-    ff3 += p[DAMPING + 2] * d[8]
-    lam = p[POSITION_GAIN]
-    j1 = p[ROTOR_INERTIA] * ((d[6] - S[3, i]) + lam * (d[3] - S[0, i]))
-    j2 = p[ROTOR_INERTIA + 1] * ((d[7] - S[4, i]) + lam * (d[4] - S[1, i]))
-    j3 = p[ROTOR_INERTIA + 2] * ((d[8] - S[5, i]) + lam * (d[5] - S[2, i]))
-    ts = p[SAMPLING_TIME]
+    for j in range(3):
+        err = abs(d[DESIRED_POSE + j] - pose[j])
+        m[PEAK_ERR + j] = max(m[PEAK_ERR + j], err)
+        m[RMS_ERR + j] += err * err
+        m[FINAL_ERR + j] = err
+
+
+@jit
+def _record_state(row, t, plant, d, S):
+    """Lane 0's sample into a trajectory row; the control columns NaN until it acts."""
+    row[TR_T] = t
+    row[TR_POSE], row[TR_POSE + 1], row[TR_POSE + 2] = tip_pose(
+        plant[LENGTH, 0], plant[LENGTH + 1, 0], plant[LENGTH + 2, 0], S[0, 0], S[1, 0], S[2, 0]
+    )
+    for j in range(3):
+        row[TR_POSE_DES + j] = d[DESIRED_POSE + j]
+        row[TR_Q + j] = S[j, 0]
+        row[TR_Q_DES + j] = d[DESIRED_Q + j]
+        row[TR_QD + j] = S[3 + j, 0]
+        row[TR_QD_DES + j] = d[DESIRED_QD + j]
+        row[TR_TAU_FF + j] = np.nan
+        row[TR_IMPULSE + j] = np.nan
+
+
+@jit
+def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
+    """Sum the correction impulse |J_k| and the feedforward impulse |tau_ff| Ts per joint."""
     for j, (ff, jk) in enumerate(((ff1, j1), (ff2, j2), (ff3, j3))):
         m[CORRECTION_IMPULSE + j] += abs(jk)
         m[FEEDFORWARD_IMPULSE + j] += abs(ff) * ts
-    if p[IMPULSE_MODE] == IMPULSE_HOLD:  # the torque J_k / Ts over the interval
-        T[0, i], T[1, i], T[2, i] = ff1 + j1 / ts, ff2 + j2 / ts, ff3 + j3 / ts
-    else:  # instant: the rates jump by M^-1 J_k, positions unchanged
+
+
+@jit
+def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
+    """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by M_plant^-1 J."""
+    T = HELD_TORQUE
+    if law[IMPULSE_MODE, i] == IMPULSE_HOLD:
+        control[T, i], control[T + 1, i] = ff1 + j1 / ts, ff2 + j2 / ts
+        control[T + 2, i] = ff3 + j3 / ts
+    else:  # instant: positions unchanged
         dw1, dw2, dw3 = impulse_response(k, S[0, i], S[1, i], S[2, i], j1, j2, j3)
         S[3, i] += dw1
         S[4, i] += dw2
         S[5, i] += dw3
-        T[0, i], T[1, i], T[2, i] = ff1, ff2, ff3
-    return ff1, ff2, ff3, j1, j2, j3
+        control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
+
+
+@jit
+def _plant_inputs(loads, global_sub, control, E):
+    """Joint torques and tip force over one substep: the held torque, payload, disturbance.
+
+    The disturbance acts from its first substep on (docs/model.md).
+    """
+    for i in range(E.shape[1]):
+        on = global_sub >= loads[DISTURBANCE_STEP, i]
+        for j in range(3):
+            push = loads[DISTURBANCE_TORQUE + j, i] if on else 0.0
+            E[j, i] = control[HELD_TORQUE + j, i] + push
+        E[3, i] = loads[DISTURBANCE_FORCE, i] if on else 0.0
+        E[4, i] = (loads[DISTURBANCE_FORCE + 1, i] if on else 0.0) - loads[PAYLOAD_FORCE, i]
 
 
 @jit
@@ -234,51 +275,74 @@ def _bounded(state):
 
 
 @jit
-def simulate(params, metrics, trajectory):
-    """Run one case; fill metrics (N_METRICS,) and, if it has rows, trajectory (N+1, 25).
+def _take(src, columns, dst):
+    """dst[:, lane] = src[:, columns[lane]] for every block."""
+    for block in range(len(src)):
+        for lane in range(len(columns)):
+            dst[block][:, lane] = src[block][:, columns[lane]]
+
+
+@jit
+def _new_blocks(like, n):
+    """Blocks of n lanes with the fields of `like`."""
+    return Blocks(
+        np.empty((like.task.shape[0], n)),
+        np.empty((like.model.shape[0], n)),
+        np.empty((like.plant.shape[0], n)),
+        np.empty((like.law.shape[0], n)),
+        np.empty((like.loads.shape[0], n)),
+        np.empty((like.sim.shape[0], n)),
+    )
+
+
+@jit
+def simulate(blocks, metrics, trajectory):
+    """Run case 0 of `blocks`; fill metrics (N_METRICS,) and, if it has rows, trajectory.
 
     The case runs as lane 0 of a block of copies of itself, the code path every case takes in
     `simulate_many`, so the results are the same bits. Returns STATUS_OK or STATUS_DIVERGED.
     """
-    block = np.empty((LANES, params.shape[0]))
-    for i in range(LANES):
-        block[i] = params
+    block = _new_blocks(blocks, LANES)
+    _take(blocks, np.zeros(LANES, dtype=np.int64), block)
     out = np.empty((LANES, metrics.shape[0]))
     status = np.empty(LANES, dtype=np.int64)
-    simulate_lanes(block, out, status, trajectory)
+    simulate_lanes(block, workspace(LANES), out, status, trajectory)
     metrics[:] = out[0]
     return status[0]
 
 
-def simulate_many(params, metrics, status):
-    """Run each row of params (n, N_PARAMS); fill metrics (n, N_METRICS) and status (n,).
+def simulate_many(blocks, metrics, status):
+    """Run every case (lane) of `blocks`; fill metrics (n, N_METRICS) and status (n,).
 
-    Rows sharing the arm, N_SAMPLES and N_SUB run LANES at a time; a group's last block is
-    padded with copies of its last row, so every case takes the same code path.
+    Cases sharing N_SAMPLES and N_SUB run LANES at a time; a group's last block is padded with
+    copies of its last case, so every case takes the same code path.
     """
-    keys = np.column_stack([params[:, LENGTH : LENGTH + 13], params[:, [N_SAMPLES, N_SUB]]])
-    order = np.lexsort(keys.T[::-1])  # stable, by the arm first
-    ordered = keys[order]
-    group = np.concatenate([[0], np.cumsum(np.any(ordered[1:] != ordered[:-1], axis=1))])
-    run_blocks(params, order, group, metrics, status)
+    keys = blocks.sim[[N_SAMPLES, N_SUB]]
+    order = np.lexsort(keys[::-1])  # stable
+    ordered = keys[:, order]
+    group = np.concatenate([[0], np.cumsum(np.any(ordered[:, 1:] != ordered[:, :-1], axis=0))])
+    run_blocks(blocks, order, group, metrics, status)
 
 
 @jit
-def run_blocks(params, order, group, metrics, status):
-    """simulate_many's loop: group[r] is the group of row order[r], non-decreasing in r."""
-    n = params.shape[0]
-    block = np.empty((LANES, params.shape[1]))
+def run_blocks(blocks, order, group, metrics, status):
+    """simulate_many's loop: group[r] is the group of case order[r], non-decreasing in r."""
+    n = blocks.sim.shape[1]
+    block = _new_blocks(blocks, LANES)
+    work = workspace(LANES)
     out = np.empty((LANES, metrics.shape[1]))
     codes = np.empty(LANES, dtype=np.int64)
     no_trajectory = np.empty((0, N_TRAJECTORY_COLUMNS))
+    columns = np.empty(LANES, dtype=np.int64)
     start = 0
     while start < n:
         stop = start + 1
         while stop < n and stop - start < LANES and group[stop] == group[start]:
             stop += 1
-        for lane in range(LANES):  # pad with copies of the last row: the same code path
-            block[lane] = params[order[min(start + lane, stop - 1)]]
-        simulate_lanes(block, out, codes, no_trajectory)
+        for lane in range(LANES):  # pad with copies of the last case: the same code path
+            columns[lane] = order[min(start + lane, stop - 1)]
+        _take(blocks, columns, block)
+        simulate_lanes(block, work, out, codes, no_trajectory)
         for lane in range(stop - start):
             metrics[order[start + lane]] = out[lane]
             status[order[start + lane]] = codes[lane]

@@ -71,22 +71,24 @@ def time_scaling(profile, t, duration):
 
 
 @jit
-def desired_state(params, t, out):
-    """Desired pose and joint motion at time t into out (12,); returns False if unreachable.
+def desired_state(task, arm, i, t, out):
+    """Desired pose and joint motion of lane i at time t into out (12,); False if unreachable.
+
+    task (TASK_FIELDS, n) and arm (ARM_FIELDS, n) are blocks; the path uses the arm's lengths.
 
     out = (x, y, phi, q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3): the pose on the straight
     line of Section 2.4, q by inverse kinematics, qd = J^-1 V (eq. 24) and
     qdd = J^-1 (A - Jdot qd) (eq. 25).
     """
-    l1, l2, l3 = params[LENGTH], params[LENGTH + 1], params[LENGTH + 2]
-    T = params[DURATION]
-    s, ds, dds = time_scaling(params[PROFILE], t, T)
-    for i in range(3):
-        delta = params[END + i] - params[START + i]
-        out[i] = params[START + i] + delta * s
-        out[6 + i] = delta * ds / T  # V, replaced by qd below
-        out[9 + i] = delta * dds / (T * T)  # A, replaced by qdd below
-    q1, q2, q3, ok = inverse_kinematics(l1, l2, l3, out[0], out[1], out[2], params[ELBOW])
+    l1, l2, l3 = arm[LENGTH, i], arm[LENGTH + 1, i], arm[LENGTH + 2, i]
+    T = task[DURATION, i]
+    s, ds, dds = time_scaling(task[PROFILE, i], t, T)
+    for j in range(3):
+        delta = task[END + j, i] - task[START + j, i]
+        out[j] = task[START + j, i] + delta * s
+        out[6 + j] = delta * ds / T  # V, replaced by qd below
+        out[9 + j] = delta * dds / (T * T)  # A, replaced by qdd below
+    q1, q2, q3, ok = inverse_kinematics(l1, l2, l3, out[0], out[1], out[2], task[ELBOW, i])
     out[3], out[4], out[5] = q1, q2, q3
     c1, s1 = np.cos(q1), np.sin(q1)
     c2, s2 = np.cos(q1 + q2), np.sin(q1 + q2)

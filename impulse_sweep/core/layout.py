@@ -1,48 +1,74 @@
-"""Layout of the flat float arrays the kernels take and fill.
+"""Layout of the float arrays the kernels take and fill.
 
-One case is one row of ``N_PARAMS`` floats; the config layer (``impulse_sweep.cases``) builds
-the rows, the kernels read them by these indices. Angles are in radians, SI units throughout.
+A case is not one flat row but a set of parameter blocks, each a float array shaped
+(field, lane): one column per case, so a block of LANES cases is a (field, LANES) slice and
+every lane may carry its own values (arms included). The config layer
+(`impulse_sweep.cases.pack`) fills them, by field name, from the parameter registry
+(`impulse_sweep.params`); a test keeps the registry and these field lists in agreement.
+
+Angles are in radians, SI units throughout. Numba reads the index constants below as
+compile-time constants; `core.jit` keys the on-disk cache on the sources of this package, so
+an edit here never leaves a stale kernel reading old indices.
 """
 
-# Arm (Table 1): link j = 0, 1, 2 at offset + j.
-LENGTH = 0  # l_j (m)
-CENTROID = 3  # r_j, centroid distance from the proximal joint (m)
-MASS = 6  # m_j (kg)
-INERTIA = 9  # I_j, centroidal inertia (kg m^2)
-GRAVITY = 12  # g (m/s^2), along -y
-# Desired motion (Section 2.4): tip pose (x, y, phi) from START to END over DURATION.
-START = 13
-END = 16
-DURATION = 19
-PROFILE = 20  # PROFILE_QUINTIC or PROFILE_CUBIC
-ELBOW = 21  # +1.0 elbow up (q2 < 0), -1.0 elbow down (q2 > 0)
-# Sampling and integration (Section 5 of the engine spec).
-SAMPLING_TIME = 22  # Ts (s)
-N_SAMPLES = 23  # N = t_end / Ts, a whole number
-N_SUB = 24  # RK4 substeps per sampling interval
-# Controller (eqs. 16, 20-22).
-ROTOR_INERTIA = 25  # I_r per joint (kg m^2)
-POSITION_GAIN = 28  # lambda (1/s)
-IMPULSE_MODE = 29  # IMPULSE_INSTANT or IMPULSE_HOLD
-# Plant (eq. 15-19).
-DAMPING = 30  # C_i (N m s/rad)
-PAYLOAD_FORCE = 33  # W (N), tip weight
-PAYLOAD_KNOWN = 34  # 1.0 if the feedforward compensates W
-DISTURBANCE_STEP = 35  # first global RK4 substep index at which the disturbance acts
-DISTURBANCE_TORQUE = 36  # joint torques (N m)
-DISTURBANCE_FORCE = 39  # tip force (fx, fy) (N)
-N_PARAMS = 41
+from collections import namedtuple
 
-# The fields the desired motion depends on (Section 2.4; the link lengths through the IK).
-PATH_FIELDS = (
-    LENGTH, LENGTH + 1, LENGTH + 2, START, START + 1, START + 2, END, END + 1, END + 2,
-    DURATION, PROFILE, ELBOW, SAMPLING_TIME,
+
+def _indices(fields):
+    return {name: i for i, name in enumerate(fields)}
+
+
+def _vec(prefix, n=3):
+    return tuple(f"{prefix}{j}" for j in range(1, n + 1))
+
+
+# The task: the desired motion (Section 2.4), a straight tip path START -> END over DURATION.
+TASK_FIELDS = (
+    "start_x", "start_y", "start_phi", "end_x", "end_y", "end_phi", "duration", "profile", "elbow",
 )  # fmt: skip
+# An arm (Table 1): the controller's model and the plant (the arm that moves) each have one.
+ARM_FIELDS = (*_vec("length"), *_vec("centroid"), *_vec("mass"), *_vec("inertia"), "gravity")
+# The control law (eqs. 16, 20-22): an id and its gains.
+LAW_FIELDS = ("law", "impulse_mode", *_vec("rotor_inertia"), "position_gain")
+# What acts on the plant besides the drive: damping, payload and the step disturbance.
+LOADS_FIELDS = (
+    *_vec("C"), "payload_force", "payload_known", "disturbance_step",
+    *_vec("disturbance_torque"), *_vec("disturbance_force", 2),
+)  # fmt: skip
+# Sampling and integration: N = t_end / Ts samples, n_sub RK4 substeps per interval.
+SIM_FIELDS = ("sampling_time", "n_samples", "n_sub")
+
+# The blocks a kernel takes, in this order: a namedtuple of (field, lane) float arrays.
+Blocks = namedtuple("Blocks", "task model plant law loads sim")
+BLOCK_FIELDS = Blocks(TASK_FIELDS, ARM_FIELDS, ARM_FIELDS, LAW_FIELDS, LOADS_FIELDS, SIM_FIELDS)
+
+_T = _indices(TASK_FIELDS)
+START, END, DURATION = _T["start_x"], _T["end_x"], _T["duration"]
+PROFILE, ELBOW = _T["profile"], _T["elbow"]  # PROFILE_*; +1.0 elbow up, -1.0 down
+_A = _indices(ARM_FIELDS)
+LENGTH, CENTROID, MASS, INERTIA = _A["length1"], _A["centroid1"], _A["mass1"], _A["inertia1"]
+GRAVITY = _A["gravity"]  # g (m/s^2), along -y
+_L = _indices(LAW_FIELDS)
+LAW, IMPULSE_MODE = _L["law"], _L["impulse_mode"]  # LAW_*; IMPULSE_*
+ROTOR_INERTIA, POSITION_GAIN = _L["rotor_inertia1"], _L["position_gain"]
+_E = _indices(LOADS_FIELDS)
+DAMPING, PAYLOAD_FORCE, PAYLOAD_KNOWN = _E["C1"], _E["payload_force"], _E["payload_known"]
+DISTURBANCE_STEP = _E["disturbance_step"]  # first global RK4 substep the disturbance acts in
+DISTURBANCE_TORQUE, DISTURBANCE_FORCE = _E["disturbance_torque1"], _E["disturbance_force1"]
+_S = _indices(SIM_FIELDS)
+SAMPLING_TIME, N_SAMPLES, N_SUB = _S["sampling_time"], _S["n_samples"], _S["n_sub"]
 
 PROFILE_QUINTIC = 0.0
 PROFILE_CUBIC = 1.0
 IMPULSE_INSTANT = 0.0
 IMPULSE_HOLD = 1.0
+LAW_IMPULSE = 0.0  # eq. 20: J = I_r (e_dot + lambda e)
+
+# The plant's continuous state per lane: q1..3, qd1..3 (the rigid arm).
+RIGID_STATE = 6
+# The controller's memory per lane: the torque held over the sampling interval.
+HELD_TORQUE = 0
+CONTROL_STATE = 3
 
 METRIC_NAMES = (
     "peak_err_x", "peak_err_y", "peak_err_phi",
@@ -53,13 +79,10 @@ METRIC_NAMES = (
     "total_impulse", "impulse_ratio",
 )  # fmt: skip
 N_METRICS = len(METRIC_NAMES)
-PEAK_ERR = 0
-FINAL_ERR = 3
-RMS_ERR = 6
-CORRECTION_IMPULSE = 9
-FEEDFORWARD_IMPULSE = 13
-TOTAL_IMPULSE = 17
-IMPULSE_RATIO = 18
+_M = _indices(METRIC_NAMES)
+PEAK_ERR, FINAL_ERR, RMS_ERR = _M["peak_err_x"], _M["final_err_x"], _M["rms_err_x"]
+CORRECTION_IMPULSE, FEEDFORWARD_IMPULSE = _M["correction_impulse1"], _M["feedforward_impulse1"]
+TOTAL_IMPULSE, IMPULSE_RATIO = _M["total_impulse"], _M["impulse_ratio"]
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -72,3 +95,10 @@ TRAJECTORY_COLUMNS = (
     "tau_ff1", "tau_ff2", "tau_ff3", "impulse1", "impulse2", "impulse3",
 )  # fmt: skip
 N_TRAJECTORY_COLUMNS = len(TRAJECTORY_COLUMNS)
+_R = _indices(TRAJECTORY_COLUMNS)
+TR_T, TR_POSE, TR_POSE_DES = _R["t"], _R["x"], _R["x_des"]
+TR_Q, TR_Q_DES, TR_QD, TR_QD_DES = _R["q1"], _R["q_des1"], _R["qd1"], _R["qd_des1"]
+TR_TAU_FF, TR_IMPULSE = _R["tau_ff1"], _R["impulse1"]
+
+# The desired state of a lane, as `kinematics.desired_state` fills it.
+DESIRED_POSE, DESIRED_Q, DESIRED_QD, DESIRED_QDD, N_DESIRED = 0, 3, 6, 9, 12

@@ -1,0 +1,256 @@
+"""The parameter registry: every config leaf described once.
+
+One `Param` row per leaf of the config: its path, number of components, unit, default (or how
+it is derived), allowed range, and the kernel block and fields it is packed into. Everything
+else is generated from this table or checked against it by a test: the pydantic schema's
+leaves (`impulse_sweep.config`), the case-table and Parquet columns with their units and
+descriptions, the packing into the engine's blocks (`impulse_sweep.cases.pack`), the path
+checks of `--set`, sweep axes and `--where`, and the reference table in docs/config.md.
+
+Adding a parameter is one row here plus the kernel code that uses it (and, if the kernel reads
+it, its field in `impulse_sweep.core.layout`).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+
+class Profile(StrEnum):
+    """Time scaling of the straight-line path (Section 2.4)."""
+
+    quintic = "quintic"
+    cubic = "cubic"
+
+
+class Elbow(StrEnum):
+    """Inverse-kinematics branch: up gives q2 < 0, down q2 > 0."""
+
+    up = "up"
+    down = "down"
+
+
+class ImpulseMode(StrEnum):
+    """How the correction impulse of eq. 20 acts: a rate jump, or a torque held over Ts."""
+
+    instant = "instant"
+    hold = "hold"
+
+
+@dataclass(frozen=True)
+class Param:
+    """One config leaf.
+
+    path : section.field, as written in YAML and in `--set` / sweep axes.
+    columns : the flat case-table column of each component (one for a scalar).
+    unit : SI unit of the value as written ("" for dimensionless, choices and flags).
+    description : one line, for docs/config.md and the Parquet field metadata.
+    default : the default as written in YAML; None with `derived` when it depends on others.
+    derived : how an unset default is filled (prose, for the docs); "" when `default` is set.
+    kind : "real", "bool" or a StrEnum of the allowed strings.
+    low, high : the allowed closed range; `low_open` makes the low end exclusive (> low).
+    typical : (low, high) of physically plausible values; outside, a warning (likely unit slip).
+    block, fields : the kernel block (`impulse_sweep.core.layout`) and its field per component
+        that the packed value goes to; "" when the kernel reads a derived field instead.
+    broadcast : a vector that also takes one number for all components.
+    nullable : components may be null (damping K where C is given, and vice versa).
+    optional : the whole leaf may be null (null = the derived default).
+    required : no default at all (must be written).
+    recorded : written to cases.parquet beside the swept columns even when not swept.
+    """
+
+    path: str
+    columns: tuple[str, ...]
+    unit: str
+    description: str
+    default: Any = None
+    derived: str = ""
+    kind: Any = "real"
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    typical: tuple[float, float] | None = None
+    block: str = ""
+    fields: tuple[str, ...] = ()
+    broadcast: bool = False
+    nullable: bool = False
+    optional: bool = False
+    required: bool = False
+    recorded: bool = False
+
+    @property
+    def section(self) -> str:
+        return self.path.split(".")[0]
+
+    @property
+    def name(self) -> str:
+        return self.path.split(".")[1]
+
+    def unit_of(self, component: int) -> str:
+        """The unit of one component ('m, m, deg' holds one per component)."""
+        units = self.unit.split(", ")
+        return units[component] if len(units) > 1 else self.unit
+
+    @property
+    def size(self) -> int:
+        """0 for a scalar, else the number of components."""
+        return len(self.columns) if len(self.columns) > 1 else 0
+
+
+def _vec(prefix: str, n: int = 3) -> tuple[str, ...]:
+    return tuple(f"{prefix}{j}" for j in range(1, n + 1))
+
+
+_TABLE1 = "the preset's (Table 1)"
+
+PARAMS: tuple[Param, ...] = (
+    # The arm (Table 1): the controller's model, and today also the plant.
+    Param("arm.length", _vec("length"), "m", "link lengths l_j", derived=_TABLE1,
+          low=0, low_open=True, typical=(0.01, 10), block="arm", fields=_vec("length"),
+          broadcast=True, required=True),
+    Param("arm.centroid", _vec("centroid"), "m",
+          "centroid distance r_j from the proximal joint, 0 <= r_j <= l_j", derived=_TABLE1,
+          low=0, typical=(0, 10), block="arm", fields=_vec("centroid"), broadcast=True,
+          required=True),
+    Param("arm.mass", _vec("mass"), "kg", "link masses m_j", derived=_TABLE1, low=0,
+          low_open=True, typical=(1e-3, 1000), block="arm", fields=_vec("mass"), broadcast=True,
+          required=True),
+    Param("arm.inertia", _vec("inertia"), "kg m^2", "centroidal link inertias I_j",
+          derived=_TABLE1, low=0, low_open=True, typical=(1e-6, 100), block="arm",
+          fields=_vec("inertia"), broadcast=True, required=True),
+    Param("arm.gravity", ("gravity",), "m/s^2", "gravity g along -y", default=9.81, low=0,
+          typical=(0, 30), block="arm", fields=("gravity",)),
+    # The desired motion (Section 2.4, eqs. 23-25).
+    Param("trajectory.start", ("start_x", "start_y", "start_phi"), "m, m, deg",
+          "tip pose [x, y, phi] at t = 0", block="task", fields=("start_x", "start_y",
+          "start_phi"), required=True),
+    Param("trajectory.end", ("end_x", "end_y", "end_phi"), "m, m, deg",
+          "tip pose [x, y, phi] at t = duration", block="task",
+          fields=("end_x", "end_y", "end_phi"), required=True),
+    Param("trajectory.duration", ("duration",), "s", "time to traverse the path", default=2.0,
+          low=0, low_open=True, typical=(1e-3, 100), block="task", fields=("duration",)),
+    Param("trajectory.profile", ("profile",), "", "time scaling along the path",
+          default="quintic", kind=Profile, block="task", fields=("profile",)),
+    Param("trajectory.elbow", ("elbow",), "", "IK branch: up (q2 < 0) or down (q2 > 0)",
+          default="up", kind=Elbow, block="task", fields=("elbow",)),
+    # Sampling and integration.
+    Param("simulation.sampling_time", ("sampling_time",), "s",
+          "controller sampling time Ts", default=0.005, low=0, low_open=True,
+          typical=(1e-5, 0.5), block="sim", fields=("sampling_time",), recorded=True),
+    Param("simulation.t_end", ("t_end",), "s",
+          "simulated time, a whole number of Ts, >= duration", derived="the duration",
+          low=0, low_open=True, typical=(1e-3, 100), optional=True),
+    Param("simulation.max_step", ("max_step",), "s",
+          "largest RK4 substep; substeps per Ts = ceil(Ts / max_step - 1e-9)", default=0.001,
+          low=0, low_open=True, typical=(1e-6, 0.5)),
+    # The controller (eqs. 16, 20-22).
+    Param("controller.rotor_inertia", _vec("rotor_inertia"), "kg m^2",
+          "I of eq. 20, the inertia that scales the correction impulse",
+          derived="the arm's link inertias", low=0, typical=(0, 100), block="law",
+          fields=_vec("rotor_inertia"), broadcast=True, optional=True, recorded=True),
+    Param("controller.position_gain", ("position_gain",), "1/s",
+          "lambda: J = I (e_dot + lambda e)", default=0.0, low=0, typical=(0, 1e4), block="law",
+          fields=("position_gain",), recorded=True),
+    Param("controller.impulse_mode", ("impulse_mode",), "",
+          "instant: a rate jump M^-1 J; hold: the torque J / Ts over the interval",
+          default="instant", kind=ImpulseMode, block="law", fields=("impulse_mode",),
+          recorded=True),
+    # Joint damping (Section 3): K_i = C_i / I_i.
+    Param("damping.K", _vec("K"), "1/s", "K_i = C_i / I_i (null where C_i is given)",
+          derived="C_i / I_i, or 0", low=0, typical=(0, 1e3), broadcast=True, nullable=True,
+          optional=True, recorded=True),
+    Param("damping.C", _vec("C"), "N m s/rad", "joint damping C_i (null where K_i is given)",
+          derived="K_i I_i, or 0", low=0, typical=(0, 1e4), block="loads", fields=_vec("C"),
+          broadcast=True, nullable=True, optional=True, recorded=True),
+    # The payload and the step disturbance.
+    Param("payload.force", ("payload_force",), "N", "W, a weight at the tip (along -y)",
+          default=0.0, typical=(-1e4, 1e4), block="loads", fields=("payload_force",),
+          recorded=True),
+    Param("payload.known", ("payload_known",), "",
+          "does the feedforward compensate the payload", default=False, kind="bool",
+          block="loads", fields=("payload_known",), recorded=True),
+    Param("disturbance.time", ("disturbance_time",), "s",
+          "the step disturbance acts from the first RK4 substep at or after this time",
+          default=0.0, low=0, typical=(0, 100)),
+    Param("disturbance.torque", _vec("disturbance_torque"), "N m",
+          "joint torques of the step disturbance", default=[0.0, 0.0, 0.0],
+          typical=(-1e4, 1e4), block="loads", fields=_vec("disturbance_torque"),
+          broadcast=True),
+    Param("disturbance.force", _vec("disturbance_force", 2), "N",
+          "tip force [fx, fy] of the step disturbance", default=[0.0, 0.0],
+          typical=(-1e4, 1e4), block="loads", fields=_vec("disturbance_force", 2)),
+)  # fmt: skip
+
+BY_PATH: dict[str, Param] = {p.path: p for p in PARAMS}
+BY_COLUMN: dict[str, Param] = {c: p for p in PARAMS for c in p.columns}
+SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(p.section for p in PARAMS))
+
+# Kernel fields the config layer derives rather than packs (`impulse_sweep.cases.pack`).
+DERIVED_FIELDS = {
+    "sim": ("n_samples", "n_sub"),
+    "loads": ("disturbance_step",),
+    "law": ("law",),
+}
+
+
+def split_path(path: str) -> tuple[Param, int | None] | None:
+    """'damping.K3' -> (damping.K, 2); 'damping.K' -> (damping.K, None); unknown -> None."""
+    if path in BY_PATH:
+        return BY_PATH[path], None
+    match = re.fullmatch(r"(.+?)([1-9])", path)
+    if match and match[1] in BY_PATH and BY_PATH[match[1]].size >= int(match[2]):
+        return BY_PATH[match[1]], int(match[2]) - 1
+    return None
+
+
+def columns_of(path: str) -> tuple[str, ...]:
+    """The case-table columns a leaf path sets: 'damping.K' -> K1..K3, 'damping.K3' -> K3."""
+    found = split_path(path)
+    if found is None:
+        raise KeyError(path)
+    param, component = found
+    return param.columns if component is None else (param.columns[component],)
+
+
+def component_path(column: str) -> str:
+    """The leaf path of a case-table column: 'K3' -> 'damping.K3', 'sampling_time' -> ..."""
+    param = BY_COLUMN[column]
+    if param.size == 0:
+        return param.path
+    return f"{param.path}{param.columns.index(column) + 1}"
+
+
+def allowed_text(param: Param) -> str:
+    """The allowed values of a leaf, as the docs and error messages say them."""
+    if param.kind == "bool":
+        return "true or false"
+    if isinstance(param.kind, type):
+        return ", ".join(f"`{v.value}`" for v in param.kind)
+    if param.low is None and param.high is None:
+        return "any finite number"
+    low = "" if param.low is None else f"{'>' if param.low_open else '>='} {param.low:g}"
+    high = "" if param.high is None else f"<= {param.high:g}"
+    return " and ".join(t for t in (low, high) if t)
+
+
+def docs_table() -> str:
+    """The Markdown reference table of docs/config.md (a test keeps the two equal)."""
+    rows = ["| field | components | unit | default | allowed | meaning |", "| --- " * 6 + "|"]
+    for p in PARAMS:
+        shape = "1" if p.size == 0 else f"{p.size}" + (" (or one for all)" if p.broadcast else "")
+        if p.required and p.default is None and p.section != "arm":
+            default = "required"
+        elif p.default is None:
+            default = p.derived
+        elif isinstance(p.default, bool):
+            default = str(p.default).lower()
+        else:
+            default = f"`{p.default}`"
+        rows.append(
+            f"| `{p.path}` | {shape} | {p.unit or '-'} | {default} | {allowed_text(p)} "
+            f"| {p.description} |"
+        )
+    return "\n".join(rows)
