@@ -21,7 +21,7 @@ from impulse_sweep import figures, runner
 from impulse_sweep.api import load_space
 from impulse_sweep.cli import app
 from impulse_sweep.core.layout import METRIC_NAMES
-from impulse_sweep.errors import ResultsError
+from impulse_sweep.errors import OutputError, ResultsError, SelectionError
 from impulse_sweep.results import Results, load_results
 from impulse_sweep.simulate import simulate_case
 
@@ -151,6 +151,38 @@ def test_bad_results_directory_is_a_clear_error(tmp_path, make, reason):
         assert reason in result.output and "Traceback" not in result.output
 
 
+def test_results_from_a_cases_table(tiny, tmp_path):
+    # The cases.parquet of a results directory reads as the directory ...
+    inside = load_results(tiny[1] / "cases.parquet")
+    assert inside.path == tiny[1]
+    assert inside.swept_columns == ["damping_K", "simulation_sampling_time"]
+    # ... and another table on its own, without manifest or config.
+    alone = tmp_path / "some.parquet"
+    shutil.copy(tiny[1] / "cases.parquet", alone)
+    results = load_results(alone)
+    assert (results.manifest, results.config, results.swept_columns) == ({}, {}, [])
+    assert results.directory == tmp_path
+    pd.testing.assert_frame_equal(results.cases, inside.cases)
+    result = invoke("contour", alone, "--metric", "peak_err_x")
+    assert result.exit_code == 0, result.output
+    assert is_image(tmp_path / "figures" / "contour_peak_err_x.png", "png")
+    (tmp_path / "bad.parquet").write_text("not parquet")
+    with pytest.raises(ResultsError, match="unreadable Parquet"):
+        load_results(tmp_path / "bad.parquet")
+
+
+def test_an_unwritable_output_is_an_output_error(tiny, tmp_path):
+    (tmp_path / "file").write_text("")
+    out = tmp_path / "file" / "t.md"  # under a regular file
+    result = invoke("table", tiny[1], "--out", out)
+    assert result.exit_code == 2
+    assert f"{out}: cannot write" in result.output and "Traceback" not in result.output
+    with pytest.raises(OutputError, match="cannot write"):
+        figures.save_figure(figures.new_figure(), tmp_path / "file" / "f.png")
+    with pytest.raises(OutputError, match="unsupported figure format"):
+        figures.save_figure(figures.new_figure(), tmp_path / "f.gif")
+
+
 # --- contour ------------------------------------------------------------------------------
 
 
@@ -257,6 +289,9 @@ def test_contour_needs_a_slice_when_another_axis_varies(sliced):
     assert result.exit_code == 2
     assert "payload_force (0, 20)" in result.output and "--where" in result.output
     assert "Traceback" not in result.output
+    with pytest.raises(SelectionError) as error:  # the library names the parameter, not a flag
+        figures.contour_grid(load_results(sliced), "peak_err_x")
+    assert str(error.value).startswith("where (none): ") and "--" not in str(error.value)
 
     result = invoke("contour", sliced, "--where", "payload.force=0", "--metric", "peak_err_x")
     assert result.exit_code == 0, result.output
