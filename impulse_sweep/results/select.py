@@ -4,29 +4,54 @@ Names resolve the same way everywhere (`resolve_column`): a column of cases.parq
 or a config path ('damping.K', 'simulation.sampling_time').
 
 - where ``COL=VALUE``: keep the cases equal to a value (`parse_where`, `select`).
+- constraints ``COLUMN OP NUMBER``, OP one of <=, <, >=, > (`parse_constraint`, `Constraint`):
+  a bound on a column, with its relative violation per case.
+- ``by`` and stats (`group_by`, `aggregate`, `parse_stats`): statistics of metrics over the ok
+  cases of each group, with the counts of ok and diverged cases.
+
+Expressions are parsed by hand (no eval, no pandas query strings); a bad one is a
+SelectionError naming it and the allowed form.
 """
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 import yaml
+from pandas.core.groupby import DataFrameGroupBy
 
 from .. import config as cfg
-from ..errors import SelectionError
+from ..errors import ResultsError, SelectionError
 from .columns import (
     ATOL,
     RTOL,
+    hashable,
     is_numeric,
     numeric_column,
     resolve_column,
     values_text,
 )
 
-__all__ = ["numeric_column", "parse_where", "resolve_column", "select"]
+__all__ = [
+    "OPERATORS",
+    "STAT_FORMS",
+    "Constraint",
+    "aggregate",
+    "by_columns",
+    "group_by",
+    "numeric_column",
+    "parse_constraint",
+    "parse_stats",
+    "parse_where",
+    "resolve_column",
+    "select",
+]
 
 # --- where COL=VALUE -------------------------------------------------------------------------
 
@@ -83,3 +108,167 @@ def select(cases: pd.DataFrame, where: Sequence[str] = ()) -> tuple[pd.DataFrame
         shown = " ".join(repr(t) for t in where)
         raise SelectionError(f"where {shown}: no case matches all of these together")
     return cases[mask].reset_index(drop=True), pinned
+
+
+# --- constraints COLUMN OP NUMBER ------------------------------------------------------------
+
+OPERATORS = ("<=", "<", ">=", ">")
+_OPERATOR = re.compile(r"<=|>=|<|>")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*")
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_CONSTRAINT_FORM = "expected COLUMN OP NUMBER, OP one of <=, <, >=, > (e.g. 'peak_err_x <= 0.001')"
+_SCALE_FLOOR = 1e-12  # the violation of a bound of 0 is relative to this
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """A bound on a column of the cases: ``column op bound``, e.g. ``peak_err_x <= 0.001``.
+
+    column : a column, metric or config path (resolved as `resolve_column` does).
+    op : one of OPERATORS.
+    bound : a finite number, in the column's unit.
+    """
+
+    column: str
+    op: str
+    bound: float
+
+    def __post_init__(self) -> None:
+        if self.op not in OPERATORS:
+            raise SelectionError(f"constraint {self}: operator {self.op!r}; {_CONSTRAINT_FORM}")
+        if not math.isfinite(self.bound):
+            raise SelectionError(f"constraint {self}: the bound is not finite")
+
+    def __str__(self) -> str:
+        return f"{self.column} {self.op} {self.bound:g}"
+
+    def values(self, cases: pd.DataFrame) -> pd.Series:
+        """The constrained column per case (float; NaN where a case has no value)."""
+        column = numeric_column(cases, self.column, f"constraint '{self}': column")
+        return cases[column].astype(float)
+
+    def satisfied(self, cases: pd.DataFrame) -> pd.Series:
+        """Whether each case meets the bound (strictly for < and >); False where NaN."""
+        value = self.values(cases)
+        compare = {"<=": value.le, "<": value.lt, ">=": value.ge, ">": value.gt}[self.op]
+        return compare(self.bound)
+
+    def violation(self, cases: pd.DataFrame) -> pd.Series:
+        """How far each case is beyond the bound, relative to it: 0 when within.
+
+        ``max(0, value - bound) / max(|bound|, 1e-12)`` for <= and <, ``max(0, bound - value)``
+        over the same for >= and >; a case on a strict bound has violation 0 though it is not
+        `satisfied`. NaN where the value is NaN (a diverged case): no amount is known.
+        """
+        value = self.values(cases)
+        excess = value - self.bound if self.op in ("<=", "<") else self.bound - value
+        return excess.clip(lower=0.0) / max(abs(self.bound), _SCALE_FLOOR)
+
+
+def parse_constraint(text: str, cases: pd.DataFrame | None = None) -> Constraint:
+    """'peak_err_x <= 1e-3' -> Constraint('peak_err_x', '<=', 0.001); spaces optional.
+
+    With `cases`, the column is resolved now (a config path becomes its column) and must be
+    numeric. SelectionError naming the expression and the allowed form otherwise.
+    """
+
+    def bad(reason: str) -> SelectionError:
+        return SelectionError(f"constraint {text!r}: {reason}; {_CONSTRAINT_FORM}")
+
+    found = _OPERATOR.search(text)
+    if found is None:
+        raise bad("no comparison")
+    column, bound = text[: found.start()].strip(), text[found.end() :].strip()
+    if not column:
+        raise bad("no column before the operator")
+    if not _NAME.fullmatch(column):
+        raise bad(f"{column!r} is not a column name")
+    if not _NUMBER.fullmatch(bound):
+        raise bad(f"the bound {bound!r} is not a number")
+    constraint = Constraint(column, found[0], float(bound))
+    if cases is None:
+        return constraint
+    resolved = numeric_column(cases, column, f"constraint {text!r}: column")
+    return Constraint(resolved, constraint.op, constraint.bound)
+
+
+# --- by and stats ----------------------------------------------------------------------------
+
+STAT_FORMS = "mean, std, min, max, pNN (the NN-th percentile, e.g. p05, p50, p95)"
+_STAT = re.compile(r"mean|std|min|max|p\d\d")
+
+
+def parse_stats(text: str | Sequence[str]) -> tuple[str, ...]:
+    """'mean,p95' (or ['mean', 'p95']) -> ('mean', 'p95'); repeats dropped, order kept.
+
+    SelectionError naming an unknown stat and listing the allowed forms.
+    """
+    names = [n.strip() for n in (text.split(",") if isinstance(text, str) else text)]
+    if not any(names):
+        raise SelectionError(f"stats {text!r}: none given; allowed: {STAT_FORMS}")
+    for name in names:
+        if not _STAT.fullmatch(name):
+            raise SelectionError(f"stat {name!r}: unknown; allowed: {STAT_FORMS}")
+    return tuple(dict.fromkeys(names))
+
+
+def by_columns(cases: pd.DataFrame, by: Sequence[str]) -> list[str]:
+    """The columns named by `by` (columns, metrics or config paths), each once, in order."""
+    return list(dict.fromkeys(resolve_column(cases, name, "by") for name in by))
+
+
+def group_by(cases: pd.DataFrame, by: Sequence[str]) -> DataFrameGroupBy:
+    """The cases grouped by the columns `by` names (a swept vector compared as a tuple)."""
+    columns = by_columns(cases, by)
+    if not columns:
+        raise SelectionError("by: no column given")
+    keyed = cases.assign(**{c: hashable(cases[c]) for c in columns})
+    return keyed.groupby(columns, sort=True, dropna=False)
+
+
+def _stat(groups: Any, name: str) -> Any:
+    if name.startswith("p"):
+        return groups.quantile(int(name[1:]) / 100)  # linear interpolation
+    return getattr(groups, name)()
+
+
+def aggregate(
+    cases: pd.DataFrame,
+    by: Sequence[str],
+    metrics: Sequence[str],
+    stats: str | Sequence[str] = ("mean",),
+) -> pd.DataFrame:
+    """Statistics of `metrics` over the ok cases of each group of `by`.
+
+    One row per group (sorted by the `by` columns; one row for all cases when `by` is
+    empty): the `by` columns, ``n_ok`` and ``n_diverged`` (the cases of the group whose status
+    is ok, diverged), then ``<metric>_<stat>`` for each metric and stat, computed as pandas
+    does (std with ddof 1; percentiles by linear interpolation). NaN where a group has no ok
+    case. Names resolve as in `resolve_column`; the metrics must be numeric.
+    """
+    stats = parse_stats(stats)
+    keys = by_columns(cases, by)
+    columns = list(dict.fromkeys(numeric_column(cases, m, "metric") for m in metrics))
+    if not columns:
+        raise SelectionError("metrics: none given")
+    if "status" not in cases.columns:
+        raise ResultsError("the cases have no status column: not a cases table")
+    status = cases["status"].astype(str)
+    keyed = cases.assign(
+        **{c: hashable(cases[c]) for c in keys},
+        n_ok=(status == "ok").astype(int),
+        n_diverged=(status == "diverged").astype(int),
+    )
+    ok = keyed[status == "ok"]
+    if keys:
+        counts = keyed.groupby(keys, sort=True, dropna=False)[["n_ok", "n_diverged"]].sum()
+        values = ok.groupby(keys, sort=True, dropna=False)[columns]
+        computed = {s: _stat(values, s).reindex(counts.index) for s in stats}
+    else:
+        counts = keyed[["n_ok", "n_diverged"]].sum().to_frame().T
+        computed = {s: _stat(ok[columns], s).to_frame().T.set_axis(counts.index) for s in stats}
+    table = counts.copy()
+    for column in columns:
+        for s in stats:
+            table[f"{column}_{s}"] = computed[s][column].astype(float)
+    return table.reset_index(drop=not keys)
