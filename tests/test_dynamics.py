@@ -326,9 +326,11 @@ def test_lane_accelerations_equal_the_scalar_form(arm, seed):
     E = rng.uniform(-50, 50, (5, n))
     C = rng.uniform(0, 3, (3, n))
     k = core.arm_constants(arm.as_array()[:, None], 0)
-    K = np.repeat(k[:, None], n, axis=1)  # every lane its own copy of the arm's constants
+    K = np.repeat(k[None, :], n, axis=0)  # every lane its own copy of the arm's constants
+    P = np.empty((core.N_COEFFICIENTS, n))
+    core.rigid_coefficients(K, P)
     out = np.empty((6, n))
-    core.accelerations_lanes(K, X, E, C, out)
+    core.accelerations_lanes(P, X, E, C, out)
     for i in range(n):
         tau = E[:3, i] - C[:, i] * X[3:, i]
         want = core.joint_accelerations(k, *X[:, i], *tau, E[3, i], E[4, i])

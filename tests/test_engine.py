@@ -565,3 +565,81 @@ def test_simulate_many_repeated_rows_and_empty_block():
     assert all(np.array_equal(m, single) for m in metrics)
     empty_metrics, empty_status = run_many([])
     assert empty_metrics.shape == (0, L.N_METRICS) and empty_status.shape == (0,)
+
+
+# ---------------------------------------------------------------- per-lane arms and plants
+
+
+def _mixed_cases(seed=7):
+    """16 short cases, each with its own model arm and a plant that differs from it."""
+    rng = np.random.default_rng(seed)
+    base = naive.YANG3R
+    cases = []
+    for i in range(engine.LANES):
+        length = np.array(base.length) * rng.uniform(0.95, 1.15, 3)
+        model = naive.Arm(
+            length,
+            length * rng.uniform(0.2, 0.8, 3),
+            np.array(base.mass) * rng.uniform(0.7, 1.3, 3),
+            np.array(base.inertia) * rng.uniform(0.7, 1.3, 3),
+            9.81,
+        )
+        plant = naive.Arm(  # same lengths (the path is geometric), other mass distribution
+            length,
+            length * rng.uniform(0.2, 0.8, 3),
+            np.array(model.mass) * rng.uniform(0.8, 1.2, 3),
+            np.array(model.inertia) * rng.uniform(0.8, 1.2, 3),
+            9.81,
+        )
+        cases.append(
+            case(
+                arm=model, duration=0.3, sampling_time=0.01, max_step=0.002,
+                impulse_mode=L.IMPULSE_HOLD if i % 2 else L.IMPULSE_INSTANT,
+                damping=0.5 * np.array(model.inertia), disturbance_time=0.1,
+                disturbance_force=(3.0, -5.0),
+            ) | {"plant": naive._arm_fields(plant)}
+        )  # fmt: skip
+    return cases
+
+
+def test_a_block_of_16_arms_and_plants_equals_each_case_alone():
+    cases = _mixed_cases()
+    b = naive.blocks_of(cases)
+    assert len({tuple(b.model[:, i]) for i in range(engine.LANES)}) == engine.LANES
+    assert not np.array_equal(b.model[L.MASS : L.MASS + 3], b.plant[L.MASS : L.MASS + 3])
+    metrics, status = run_many(cases)  # one lockstep block of 16 different arms
+    assert np.all(status == L.STATUS_OK)
+    for i, c in enumerate(cases):
+        alone, alone_status, _ = run(c, record=False)
+        assert alone_status == status[i]
+        assert np.array_equal(alone, metrics[i])  # bit for bit
+        # And each lane is its own physics: the reference with that model and plant.
+        ref_metrics, _, _ = naive.simulate(c)
+        assert_allclose(metrics[i], ref_metrics, rtol=1e-9, atol=1e-12)
+
+
+def test_the_plant_not_the_model_moves():
+    # Same controller, heavier true link 3: the errors and impulses change with the plant.
+    light = _mixed_cases()[0]
+    heavy = light | {"plant": {**light["plant"], "mass3": 2 * light["plant"]["mass3"]}}
+    (m_light, _, _), (m_heavy, _, _) = run(light, record=False), run(heavy, record=False)
+    assert m_heavy[L.CORRECTION_IMPULSE + 3] != m_light[L.CORRECTION_IMPULSE + 3]
+    assert_allclose(m_heavy, naive.simulate(heavy)[0], rtol=1e-9, atol=1e-12)
+
+
+def test_the_lockstep_derivative_is_vectorized():
+    # LLVM vectorizes accelerations_lanes only while it can check at run time that no written
+    # row overlaps a read one; one more array row read or written per lane can silently undo
+    # it (about 3x slower). Compiled afresh here: inspection is off for cached code.
+    import numba
+
+    from impulse_sweep.core import dynamics
+
+    fresh = numba.njit(dynamics.accelerations_lanes.py_func, error_model="numpy")
+    n = engine.LANES
+    fresh(
+        np.ones((dynamics.N_COEFFICIENTS, n)), np.zeros((6, n)), np.zeros((5, n)),
+        np.zeros((3, n)), np.zeros((4, 6, n))[0],
+    )  # fmt: skip
+    (ir,) = fresh.inspect_llvm().values()
+    assert "vector.body" in ir

@@ -50,9 +50,12 @@ def arm_constants(arm, i):
 
 @jit
 def arm_constants_lanes(arm, out):
-    """out (N_CONSTANTS, n): the constants of every lane of an arm block (ARM_FIELDS, n)."""
+    """out (n, N_CONSTANTS): the constants of every lane of an arm block (ARM_FIELDS, n).
+
+    Lane-major, so that a lane's constants are one contiguous row for the scalar kernels.
+    """
     for i in range(arm.shape[1]):
-        out[:, i] = arm_constants(arm, i)
+        out[i] = arm_constants(arm, i)
 
 
 @jit
@@ -185,23 +188,53 @@ def energy(k, q1, q2, q3, qd1, qd2, qd3):
     return kinetic + potential
 
 
+# Per-lane coefficients of the rigid plant's right-hand side (`rigid_coefficients`).
+D11, D22, D33, C12, C13, C23, W1, W2, W3, R1, R2, R3 = range(12)
+N_COEFFICIENTS = 12
+
+
 @jit
-def accelerations_lanes(K, X, E, C, out):
+def rigid_coefficients(K, out):
+    """out (N_COEFFICIENTS, n): what `accelerations_lanes` reads of each lane's arm.
+
+    K (n, N_CONSTANTS) holds the arm constants per lane (`arm_constants_lanes`): D's
+    diagonal, the beta couplings, g gamma_i and the lengths, computed once per block rather
+    than in every stage, field-major so that the vectorized loop reads them lane by lane.
+    """
+    for i in range(K.shape[0]):
+        out[D11, i], out[D22, i], out[D33, i] = (
+            K[i, B11] + K[i, I1],
+            K[i, B22] + K[i, I2],
+            K[i, B33] + K[i, I3],
+        )
+        out[C12, i], out[C13, i], out[C23, i] = K[i, B12], K[i, B13], K[i, B23]
+        out[W1, i], out[W2, i], out[W3, i] = (
+            K[i, GRAV] * K[i, G1],
+            K[i, GRAV] * K[i, G2],
+            K[i, GRAV] * K[i, G3],
+        )
+        out[R1, i], out[R2, i], out[R3, i] = K[i, L1], K[i, L2], K[i, L3]
+
+
+@jit
+def accelerations_lanes(P, X, E, C, out):
     """d/dt of many states: the damped rigid plant of eq. 19, vectorized across lanes.
 
-    K (N_CONSTANTS, n): the constants of each lane's arm; X (6, n): q1..3, qd1..3 per lane;
-    E (5, n): joint torques and tip force (fx, fy); C (3, n): joint damping; out (6, n): qd and
-    qdd. The formulas of `joint_accelerations` and its helpers, written out in the loop body:
-    LLVM inlines only small calls (`sincos`, `solve_symmetric`) there, and a loop with a call
-    left in it, or tuples of tuples, is not vectorized (measured: 0.23 ms per paper case
-    written out, 0.44 ms through the helpers). The tests hold the two forms equal, and check
-    that the loop compiles to a vector body.
+    P (N_COEFFICIENTS, n): each lane's arm (`rigid_coefficients`); X (6, n): q1..3, qd1..3
+    per lane; E (5, n): joint torques and tip force (fx, fy); C (3, n): joint damping;
+    out (6, n): qd and qdd. The formulas of `joint_accelerations` and its helpers, written out
+    in the loop body: LLVM inlines only small calls (`sincos`, `solve_symmetric`) there, and a
+    loop with a call left in it, or tuples of tuples, is not vectorized. The loop writes only
+    qdd: LLVM checks at run time that no written row overlaps a read one, and gives up
+    ("too many memory checks") past about a hundred row pairs, so qd is copied in a loop of
+    its own. The tests hold the two forms equal and check that the loop has a vector body.
     """
-    for i in range(X.shape[1]):
-        d11, d22, d33 = K[B11, i] + K[I1, i], K[B22, i] + K[I2, i], K[B33, i] + K[I3, i]
-        b12, b13, b23 = K[B12, i], K[B13, i], K[B23, i]
-        g1, g2, g3 = K[GRAV, i] * K[G1, i], K[GRAV, i] * K[G2, i], K[GRAV, i] * K[G3, i]
-        l1, l2, l3 = K[L1, i], K[L2, i], K[L3, i]
+    n = X.shape[1]
+    for i in range(n):
+        d11, d22, d33 = P[D11, i], P[D22, i], P[D33, i]
+        b12, b13, b23 = P[C12, i], P[C13, i], P[C23, i]
+        g1, g2, g3 = P[W1, i], P[W2, i], P[W3, i]
+        l1, l2, l3 = P[R1, i], P[R2, i], P[R3, i]
         a2 = X[0, i] + X[1, i]
         s1, c1 = sincos(X[0, i])
         s2, c2 = sincos(a2)
@@ -225,5 +258,7 @@ def accelerations_lanes(K, X, E, C, out):
         r2 = tau2 - tau3 + l2 * (fy * c2 - fx * s2) - g2 * c2 - (-p12 * w1 + p23 * w3)
         r3 = tau3 + l3 * (fy * c3 - fx * s3) - g3 * c3 - (-p13 * w1 - p23 * w2)
         add1, add2, add3 = solve_symmetric((d11, d12, d13, d22, d23, d33), r1, r2, r3)
-        out[0, i], out[1, i], out[2, i] = qd1, qd2, qd3
         out[3, i], out[4, i], out[5, i] = add1, add2 - add1, add3 - add2
+    for j in range(3):
+        for i in range(n):
+            out[j, i] = X[3 + j, i]

@@ -16,7 +16,13 @@ from collections import namedtuple
 
 import numpy as np
 
-from .dynamics import N_CONSTANTS, arm_constants_lanes, impulse_response
+from .dynamics import (
+    N_COEFFICIENTS,
+    N_CONSTANTS,
+    arm_constants_lanes,
+    impulse_response,
+    rigid_coefficients,
+)
 from .jit import jit
 from .kinematics import desired_state, tip_pose
 from .laws import feedforward, impulse_law
@@ -70,7 +76,7 @@ LANES = 16
 # What a block of n lanes works in: the plant state S (q1..3, qd1..3), the controller's
 # memory, and scratch (desired states, arm constants, RK4 inputs, stages and derivatives).
 Workspace = namedtuple(
-    "Workspace", "state control desired model_k plant_k damping inputs stage derivs"
+    "Workspace", "state control desired model_k plant_k plant_p damping inputs stage derivs"
 )
 
 
@@ -81,8 +87,9 @@ def workspace(n):
         np.empty((RIGID_STATE, n)),
         np.empty((CONTROL_STATE, n)),
         np.empty((n, N_DESIRED)),
-        np.empty((N_CONSTANTS, n)),
-        np.empty((N_CONSTANTS, n)),
+        np.empty((n, N_CONSTANTS)),
+        np.empty((n, N_CONSTANTS)),
+        np.empty((N_COEFFICIENTS, n)),
         np.empty((3, n)),
         np.empty((5, n)),
         np.empty((RIGID_STATE, n)),
@@ -132,6 +139,7 @@ def simulate_lanes(b, w, metrics, status, trajectory):
     record = trajectory.shape[0] > 0
     arm_constants_lanes(b.model, w.model_k)
     arm_constants_lanes(b.plant, w.plant_k)
+    rigid_coefficients(w.plant_k, w.plant_p)
     ts = b.sim[SAMPLING_TIME].copy()
     h = ts / n_sub
     S, C, E = w.state, w.damping, w.inputs
@@ -158,17 +166,17 @@ def simulate_lanes(b, w, metrics, status, trajectory):
             break
         for i in range(n):
             d = w.desired[i]
-            ff1, ff2, ff3 = feedforward(w.model_k[:, i], b.loads, i, d)
+            ff1, ff2, ff3 = feedforward(w.model_k[i], b.loads, i, d)
             j1, j2, j3 = impulse_law(b.law, i, d, S)
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
-            _apply(b.law, i, w.plant_k[:, i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
+            _apply(b.law, i, w.plant_k[i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
             if record and i == 0:
                 row = trajectory[step]
                 row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
                 row[TR_IMPULSE], row[TR_IMPULSE + 1], row[TR_IMPULSE + 2] = j1, j2, j3
         for sub in range(n_sub):
             _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
-            rk4_lanes(w.plant_k, S, E, C, h, w.stage, w.derivs)
+            rk4_lanes(w.plant_p, S, E, C, h, w.stage, w.derivs)
         for i in range(n):
             if alive[i] and not _bounded(S[:, i]):
                 alive[i] = False

@@ -15,15 +15,16 @@ from numba.core import caching
 _CORE = Path(__file__).resolve().parent
 
 
-def _fingerprint() -> bytes:
+def fingerprint(directory: Path = _CORE) -> bytes:
+    """sha256 of the names and contents of the Python sources in `directory`."""
     digest = hashlib.sha256()
-    for path in sorted(_CORE.glob("*.py")):
+    for path in sorted(Path(directory).glob("*.py")):
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.digest()
 
 
-FINGERPRINT = _fingerprint()
+FINGERPRINT = fingerprint()
 
 
 class _CoreSources:

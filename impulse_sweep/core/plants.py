@@ -7,25 +7,25 @@ adds its right-hand side here and declares its state size in `layout`.
 
 import numpy as np
 
-from .dynamics import accelerations_lanes
+from .dynamics import N_COEFFICIENTS, accelerations_lanes, rigid_coefficients
 from .jit import jit
 
 
 @jit
-def rk4_lanes(K, S, E, C, h, X, D):
+def rk4_lanes(P, S, E, C, h, X, D):
     """One classic RK4 step of every lane, in place on the rigid states S (6, n).
 
-    K (N_CONSTANTS, n): each lane's plant constants; E (5, n): joint torques and tip force,
-    constant over the step; C (3, n): damping; h (n,): step; X (6, n) and D (4, 6, n): scratch
-    for the stage states and derivatives.
+    P (N_COEFFICIENTS, n): each lane's plant (`dynamics.rigid_coefficients`); E (5, n): joint
+    torques and tip force, constant over the step; C (3, n): damping; h (n,): step; X (6, n)
+    and D (4, 6, n): scratch for the stage states and derivatives.
     """
     n = S.shape[1]
-    accelerations_lanes(K, S, E, C, D[0])
+    accelerations_lanes(P, S, E, C, D[0])
     for stage, weight in ((1, 0.5), (2, 0.5), (3, 1.0)):
         for j in range(6):
             for i in range(n):
                 X[j, i] = S[j, i] + weight * h[i] * D[stage - 1, j, i]
-        accelerations_lanes(K, X, E, C, D[stage])
+        accelerations_lanes(P, X, E, C, D[stage])
     for j in range(6):
         for i in range(n):
             S[j, i] += h[i] / 6.0 * (D[0, j, i] + 2.0 * (D[1, j, i] + D[2, j, i]) + D[3, j, i])
@@ -37,12 +37,14 @@ def rk4_step(k, state, h, tau1, tau2, tau3, c1, c2, c3, fx, fy):
 
     state = (q1..3, qd1..3); returns the new state as a tuple.
     """
-    K = np.empty((k.shape[0], 1))
-    K[:, 0] = k
+    K = np.empty((1, k.shape[0]))
+    K[0] = k
+    P = np.empty((N_COEFFICIENTS, 1))
+    rigid_coefficients(K, P)
     S = np.empty((6, 1))
     for j in range(6):
         S[j, 0] = state[j]
     E = np.array([[tau1], [tau2], [tau3], [fx], [fy]])
     C = np.array([[c1], [c2], [c3]])
-    rk4_lanes(K, S, E, C, np.array([h]), np.empty((6, 1)), np.empty((4, 6, 1)))
+    rk4_lanes(P, S, E, C, np.array([h]), np.empty((6, 1)), np.empty((4, 6, 1)))
     return S[0, 0], S[1, 0], S[2, 0], S[3, 0], S[4, 0], S[5, 0]
