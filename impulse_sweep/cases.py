@@ -10,10 +10,11 @@ in memory at once.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -122,6 +123,25 @@ def _refuse_overlaps(axes: list[Axis], source: str) -> None:
                 owner[column] = path
 
 
+class CaseSource(Protocol):
+    """What the runner evaluates: numbered, resolved cases of one config.
+
+    A grid (`CaseSpace`) computes its cases from their numbers; a `CaseTable` holds them (the
+    samples of a Monte Carlo study, an optimizer's population). Both give the same columns.
+    """
+
+    config: Config
+    source: str
+    n_cases: int
+
+    @property
+    def swept_columns(self) -> list[str]: ...
+
+    def cases(self, case_id: np.ndarray) -> pd.DataFrame: ...
+
+    def digest(self) -> str: ...
+
+
 class CaseSpace:
     """The numbered cases of a config: the base case crossed with the sweep's axes."""
 
@@ -177,6 +197,56 @@ class CaseSpace:
         for start in range(0, self.n_cases, block):
             table = self.table(start, start + block)
             check_table(table, self, pack(table))
+
+    def digest(self) -> str:
+        """The identity of these cases: the config's hash (a grid is its config)."""
+        return _config_digest(self.config)
+
+
+class CaseTable:
+    """Cases given as a table: the base case of a config with some leaf paths set per case.
+
+    `values` maps leaf paths (component paths too, e.g. `plant.mass3`) to one value per
+    case; case_id numbers the rows. Derived defaults are resolved as for a grid, and
+    `check()` applies the same cross-field rules.
+    """
+
+    def __init__(self, config: Config, values: Mapping[str, Any], source: str):
+        self.config = config
+        self.source = source
+        self.swept = list(values)
+        frame = pd.DataFrame({label_column(p): list(v) for p, v in values.items()})
+        self.n_cases = len(frame)
+        flat = {c: np.full(self.n_cases, v) for c, v in flatten(config).items()}
+        for path, column in zip(self.swept, frame.columns, strict=True):
+            for flat_column in columns_of(path):
+                flat[flat_column] = frame[column].to_numpy()
+        ids = {"case_id": np.arange(self.n_cases, dtype=np.int64)}
+        self._table = resolve(pd.DataFrame({**ids, **frame, **flat}))
+
+    @property
+    def swept_columns(self) -> list[str]:
+        return [label_column(p) for p in self.swept]
+
+    def cases(self, case_id: np.ndarray) -> pd.DataFrame:
+        return self._table.iloc[np.asarray(case_id, dtype=np.int64)].reset_index(drop=True)
+
+    def table(self, start: int = 0, stop: int | None = None) -> pd.DataFrame:
+        stop = self.n_cases if stop is None else min(stop, self.n_cases)
+        return self.cases(np.arange(start, stop))
+
+    def check(self) -> None:
+        check_table(self._table, self, pack(self._table))
+
+    def digest(self) -> str:
+        """The config's hash and every case's kernel inputs: other values, other results."""
+        keys = "".join(case_keys(pack(self._table)))
+        return hashlib.sha256((_config_digest(self.config) + keys).encode()).hexdigest()
+
+
+def _config_digest(config: Config) -> str:
+    text = json.dumps(config.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _take(values: pd.Series, index: np.ndarray) -> Any:

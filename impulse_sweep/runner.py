@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import datetime as dt
 import fcntl
-import hashlib
 import json
 import math
 import os
@@ -37,7 +36,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from . import params
-from .cases import CaseSpace, case_keys, pack
+from .cases import CaseSource, case_keys, pack
 from .core import layout
 from .core.engine import simulate_many
 from .errors import ConfigError, RunError
@@ -70,9 +69,9 @@ class RunSummary:
         return self.counts.get("error", 0)
 
 
-def config_hash(space: CaseSpace) -> str:
-    text = json.dumps(space.config.model_dump(mode="json"), sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()
+def config_hash(space: CaseSource) -> str:
+    """The identity of a run's cases (for a grid, its config's hash)."""
+    return space.digest()
 
 
 def default_chunk_size(n_cases: int, jobs: int) -> int:
@@ -81,7 +80,7 @@ def default_chunk_size(n_cases: int, jobs: int) -> int:
     return int(min(4096, max(256, math.ceil(n_cases / (4 * jobs)))))
 
 
-def run_chunk(space: CaseSpace, case_id: np.ndarray, kernel: Kernel | None = None) -> pd.DataFrame:
+def run_chunk(space: CaseSource, case_id: np.ndarray, kernel: Kernel | None = None) -> pd.DataFrame:
     """Simulate the given cases; a case whose kernel raises is recorded as status 'error'.
 
     kernel None is the engine's `simulate_many`, looked up here rather than passed, because a
@@ -213,7 +212,7 @@ def finished_cases(out_dir: Path) -> np.ndarray:
 
 
 def run(
-    space: CaseSpace,
+    space: CaseSource,
     out_dir: Path,
     *,
     jobs: int | None = None,
@@ -323,7 +322,7 @@ def _now() -> str:
     return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
-def estimated_seconds(space: CaseSpace, case_id: np.ndarray) -> float:
+def estimated_seconds(space: CaseSource, case_id: np.ndarray) -> float:
     """Single-core time of the cases, from RK4 steps at SECONDS_PER_STEP (a sample of 1000)."""
     sample = case_id[:: max(1, len(case_id) // 1000)]
     if len(sample) == 0:
@@ -390,7 +389,7 @@ def _worker_lost() -> tuple[type[BaseException], ...]:
     return lost
 
 
-def error_frame(space: CaseSpace, case_id: np.ndarray, message: str) -> pd.DataFrame:
+def error_frame(space: CaseSource, case_id: np.ndarray, message: str) -> pd.DataFrame:
     """Rows for cases that could not be computed: status 'error', metrics NaN."""
     table = space.cases(case_id)
     n = len(table)

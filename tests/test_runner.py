@@ -828,3 +828,31 @@ def test_the_cli_with_workers_equals_the_library(mixed, tmp_path):
     result = invoke("run", config, "--out", tmp_path / "cli", "-j", "2", "--chunk-size", "16")
     assert result.exit_code == 0, result.output
     assert_same_results(read(tmp_path / "cli"), want)
+
+
+# ---------------------------------------------------------------- case sources
+
+
+def test_a_case_table_runs_like_the_grid_of_the_same_cases(tmp_path):
+    # The runner evaluates any table of resolved cases (samples, optimizer populations), not
+    # only grid indices: the same cases given as a table give the same bits.
+    from impulse_sweep.cases import CaseTable
+
+    grid = space_of(tmp_path)
+    cases = grid.table()
+    values = {p: cases[label_column].tolist() for p, label_column in
+              zip(grid.swept, grid.swept_columns, strict=True)}  # fmt: skip
+    table = CaseTable(grid.config, values, "table")
+    table.check()
+    assert table.n_cases == grid.n_cases
+    by_grid = runner.run(grid, tmp_path / "grid", jobs=1)
+    by_table = runner.run(table, tmp_path / "table", jobs=2, chunk_size=7)
+    assert by_grid.counts == by_table.counts and by_table.counts["diverged"] > 0
+    a = pd.read_parquet(tmp_path / "grid" / "cases.parquet")
+    b = pd.read_parquet(tmp_path / "table" / "cases.parquet")
+    assert a[METRICS].equals(b[METRICS]) and a["case_key"].equals(b["case_key"])
+    assert list(a.columns) == list(b.columns)
+    # Other values are other cases: the directory refuses them unless --overwrite.
+    values["payload.force"] = [v + 1.0 for v in values["payload.force"]]
+    with pytest.raises(runner.ConfigError, match="different config"):
+        runner.run(CaseTable(grid.config, values, "table"), tmp_path / "table", jobs=1)
