@@ -3,6 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
+# `make bench` also times this commit's engine against the current code, in the same run;
+# `make bench BASELINE=` (empty) leaves the comparison out.
+BASELINE ?= fbf5173
 
 .PHONY: install test lint paper smoke bench clean clean-cache
 
@@ -28,7 +31,7 @@ smoke: install
 	$(BIN)/impulse-sweep run configs/smoke.yaml --out results/smoke
 
 bench: install
-	$(BIN)/python bench/bench.py
+	$(BIN)/python bench/bench.py $(if $(BASELINE),--baseline $(BASELINE))
 
 clean-cache:
 	find impulse_sweep -name '*.nbi' -delete -o -name '*.nbc' -delete

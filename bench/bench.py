@@ -1,6 +1,7 @@
 """Benchmark of impulse-sweep (issue 5, section 1): the four groups of figures, on this machine.
 
     python bench/bench.py [--quick] [--repeat N] [--settle SECONDS] [--json FILE] [--jobs 2]
+                          [--baseline REV [--rounds 3]]
 
 1. ns per dynamics evaluation: `core.dynamics.joint_accelerations` (sin/cos of the link angles,
    M, h, g, tip-force load and the closed-form 3x3 solve) called from a jitted loop over 4,096
@@ -21,7 +22,11 @@
    divided by the number of cases; also one case alone (`simulate`, which runs a whole block)
    and simulate_many over the 60 cases of configs/paper.yaml as they come. The NumPy reference
    (`tests/naive.py`, imported by path) runs 2 of the cases once each; their ratio, and the
-   largest relative difference of the metrics of the two implementations.
+   largest relative difference of the metrics of the two implementations. Through the public
+   entry points too, which do not change with the engine: `runner.run_chunk(space, ids)` on the
+   same 20 cases repeated to 80 (found from run_chunk's own result columns), all included (case
+   table, kernel, result frame), the kernel part of it (run_chunk's `wall_time_s` column, the
+   kernel call's wall time per case) and `space.cases(ids)` (the case table) alone.
 3. cases/s and peak RSS of 1,000-, 10,000- and 100,000-case sweeps through
    `impulse-sweep run CONFIG -j 2 --quiet` as a subprocess. The configs are generated into a
    temporary directory: configs/paper.yaml (Ts = 5 ms) with an n-case grid of damping.K x
@@ -40,6 +45,24 @@
    empty temporary directory: numba's user-provided cache locator takes precedence over the
    in-tree __pycache__, so every kernel is compiled) and warm (the same cache directory, a
    fresh --out), plus the bare start-up of the command (`impulse-sweep --help`).
+5. With `--baseline REV` (`make bench` passes its BASELINE, fbf5173): the key figures for
+   commit REV and for the current code, measured in the same run and interleaved (baseline,
+   current, baseline, current, ... for --rounds rounds; each figure the best of its rounds), as
+   a Markdown table with the ratio current / baseline. REV's impulse_sweep/ is exported with
+   `git archive REV impulse_sweep | tar -x` into the temporary directory at start; each version
+   runs in its own processes (PYTHONPATH on its snapshot) with its own numba cache, warmed
+   before any timing (the baseline by one untimed paper run, the current code by group 4). The
+   figures use only public entry points, so the comparison holds while the engine changes:
+   group 2's run_chunk figures, in one persistent `--worker` process per version
+   (NUMBA_NUM_THREADS=1) that times `--rounds` x 40 calls (20 with --quick) on request; the
+   sweeps of group 3 (10,000 and 100,000 cases; 10,000 with --quick); and group 4's warm run.
+   The case and sweep configs are the working tree's, for both versions.
+
+Engine internals: groups 1-2 call the engine's internals directly (joint_accelerations,
+accelerations_lanes, simulate, simulate_many, the flat parameter rows of core/layout). Where one
+is missing or no longer fits (its call raises AttributeError, TypeError, a numba typing error,
+...), its row reads "n/a (internals changed)" and the reason is kept in the JSON
+(`internals_changed`); the public figures and groups 3-5 do not depend on them.
 
 Snapshot and numba caches: the script first copies impulse_sweep/ into a temporary directory
 and re-executes itself with PYTHONPATH pointing there, so every figure measures the same code
@@ -60,6 +83,7 @@ processes use less than 0.1 core.
 from __future__ import annotations
 
 import argparse
+import importlib
 import importlib.util
 import json
 import math
@@ -80,8 +104,9 @@ import psutil
 import pyarrow.parquet as pq
 import yaml
 
-# The package is imported by `load_package`, after the re-exec onto the snapshot.
-impulse_sweep = load_space = params_of = L = engine = None
+# The package is imported by `load_package`, after the re-exec onto the snapshot. The engine's
+# internals (everything but load_space and run_chunk) may be missing or changed: None then.
+impulse_sweep = load_space = run_chunk = params_of = L = engine = None
 arm_constants = joint_accelerations = link_trig = simulate = simulate_many = None
 accelerations_lanes = None  # the engine's lockstep form, where it has one
 
@@ -98,23 +123,59 @@ TARGETS = {
     "sweep_100k_s": 40.0,
     "sweep_100k_rss_gib": 1.0,
 }
+PUBLIC_CASES = 80  # group 2 through run_chunk: the 20 Ts = 5 ms paper cases, 4 times
+NA = "n/a (internals changed)"
+# What an engine internal raises when it is gone or its signature or layout changed.
+INTERNAL_ERRORS = (
+    AttributeError, ImportError, KeyError, IndexError, TypeError, ValueError,
+    numba.core.errors.NumbaError,
+)  # fmt: skip
+CHANGED: list[str] = []  # the internals that were missing or failed, for the report
+
+
+def _internal(module: str, name: str | None = None):
+    """module (or its attribute name), or None, noted in CHANGED, where it does not exist."""
+    try:
+        found = importlib.import_module(module)
+        return found if name is None else getattr(found, name)
+    except (ImportError, AttributeError) as error:
+        CHANGED.append(f"{module}{'.' + name if name else ''}: {type(error).__name__}: {error}")
+        return None
+
+
+def internal(fn):
+    """fn(), or None, noted in CHANGED, where the engine internals it uses are gone or changed."""
+    try:
+        return fn()
+    except INTERNAL_ERRORS as error:
+        first_line = str(error).split("\n")[0]
+        CHANGED.append(f"{type(error).__name__}: {first_line}")
+        return None
 
 
 def load_package() -> None:
     """Import impulse_sweep (the snapshot) into this module's globals, where the jitted loops
-    below find `joint_accelerations` and `link_trig` when they compile."""
-    global impulse_sweep, load_space, params_of, L, engine
+    below find `joint_accelerations` and `link_trig` when they compile. Only `load_space` and
+    `run_chunk` are required; the engine internals are None where they do not exist."""
+    global impulse_sweep, load_space, run_chunk, params_of, L, engine
     global arm_constants, joint_accelerations, link_trig, simulate, simulate_many
     global accelerations_lanes
     import impulse_sweep
     from impulse_sweep.api import load_space
-    from impulse_sweep.cases import params_of
-    from impulse_sweep.core import dynamics, engine
-    from impulse_sweep.core import layout as L
-    from impulse_sweep.core.dynamics import arm_constants, joint_accelerations, link_trig
-    from impulse_sweep.core.engine import simulate, simulate_many
+    from impulse_sweep.runner import run_chunk
 
-    accelerations_lanes = getattr(dynamics, "accelerations_lanes", None)
+    params_of = _internal("impulse_sweep.cases", "params_of")
+    L = _internal("impulse_sweep.core.layout")
+    engine = _internal("impulse_sweep.core.engine")
+    dynamics = _internal("impulse_sweep.core.dynamics")
+    if dynamics is not None:
+        arm_constants = _internal("impulse_sweep.core.dynamics", "arm_constants")
+        joint_accelerations = _internal("impulse_sweep.core.dynamics", "joint_accelerations")
+        link_trig = _internal("impulse_sweep.core.dynamics", "link_trig")
+        accelerations_lanes = _internal("impulse_sweep.core.dynamics", "accelerations_lanes")
+    if engine is not None:
+        simulate = _internal("impulse_sweep.core.engine", "simulate")
+        simulate_many = _internal("impulse_sweep.core.engine", "simulate_many")
 
 
 # ------------------------------------------------------------------ background load
@@ -217,48 +278,64 @@ def best_of(fn, repeats: int = 5) -> float:
     return min(times)
 
 
-def paper_params() -> tuple[np.ndarray, np.ndarray]:
+def paper_params() -> tuple[np.ndarray | None, np.ndarray | None]:
     """Parameter rows of the paper sweep: all 60, and the 20 paper cases with Ts = 5 ms."""
     table = load_space(PAPER).table()
-    params = params_of(table)
+    params = internal(lambda: params_of(table))
+    if params is None:
+        return None, None
     return params, params[table["sampling_time"].to_numpy() == 0.005]
 
 
-def bench_dynamics(row: np.ndarray) -> dict:
-    """States (q, qd, tau) of the paper case's own trajectory, tiled to 4,096."""
+def dynamics_states(row: np.ndarray) -> tuple:
+    """States (q, qd, tau) of the paper case's own trajectory, tiled to 4,096; the arm."""
     trajectory = np.empty((int(row[L.N_SAMPLES]) + 1, L.N_TRAJECTORY_COLUMNS))
     simulate(row, np.empty(L.N_METRICS), trajectory)
     col = {name: i for i, name in enumerate(L.TRAJECTORY_COLUMNS)}
     samples = trajectory[:-1]  # the last sample has no torque
     pick = np.arange(4096) % len(samples)
-    n = len(pick)
-    states = np.zeros((n, 11))
+    states = np.zeros((len(pick), 11))
     states[:, 0:3] = samples[pick, col["q1"] : col["q1"] + 3]
     states[:, 3:6] = samples[pick, col["qd1"] : col["qd1"] + 3]
     states[:, 6:9] = samples[pick, col["tau_ff1"] : col["tau_ff1"] + 3]
     states[:, 10] = -row[L.PAYLOAD_FORCE]  # tip force (0, -W)
-    k = arm_constants(row)
+    return states, arm_constants(row)
+
+
+def bench_dynamics(row: np.ndarray | None) -> dict:
+    """Group 1; a figure is None where the internals it calls are gone or changed."""
+    found = None if row is None else internal(lambda: dynamics_states(row))
+    states, k = found if found is not None else (None, None)
     repeats = 100
+    n = 4096
     calls = n * repeats
+    independent = chained = trig = None
+    lanes: dict = {}
     settle()
     with Background() as bg:
-        independent = best_of(lambda: _dynamics_independent(k, states, repeats), 10)
-        chained = best_of(lambda: _dynamics_chained(k, states[0], calls), 10)
-        trig = best_of(lambda: _trig_only(states, repeats), 10)
-        lanes = {}
-        if accelerations_lanes is not None:  # (6, n) states, (5, n) torque and force, (3, n) C
+        if states is not None:
+            independent = internal(
+                lambda: best_of(lambda: _dynamics_independent(k, states, repeats), 10)
+            )
+            chained = internal(lambda: best_of(lambda: _dynamics_chained(k, states[0], calls), 10))
+            trig = internal(lambda: best_of(lambda: _trig_only(states, repeats), 10))
+            # (6, n) states, (5, n) torque and force, (3, n) C
             for width in (lanes_of_engine(), n):
                 X = np.ascontiguousarray(states[:width, 0:6].T)
                 E = np.ascontiguousarray(states[:width, 6:11].T)
                 C = np.zeros((3, width))
                 out = np.empty((6, width))
                 reps = calls // width
-                t = best_of(lambda: _lanes(k, X, E, C, out, reps), 10)  # noqa: B023
-                lanes[width] = t / (reps * width) * 1e9
+                t = internal(lambda: best_of(lambda: _lanes(k, X, E, C, out, reps), 10))  # noqa: B023
+                lanes[width] = None if t is None else t / (reps * width) * 1e9
+
+    def ns(t):
+        return None if t is None else t / calls * 1e9
+
     return {
-        "ns_per_eval_independent": independent / calls * 1e9,
-        "ns_per_eval_chained": chained / calls * 1e9,
-        "ns_per_link_trig": trig / calls * 1e9,
+        "ns_per_eval_independent": ns(independent),
+        "ns_per_eval_chained": ns(chained),
+        "ns_per_link_trig": ns(trig),
         "ns_per_lane_eval_lockstep": lanes,  # lanes per call -> ns per case evaluation
         "calls_per_timing": calls,
         "background_cores": bg.cores,
@@ -281,49 +358,105 @@ def load_reference():
     return module
 
 
-def bench_case(all60: np.ndarray, paper: np.ndarray) -> dict:
+def paper_case_ids(space) -> np.ndarray:
+    """PUBLIC_CASES case ids: the 20 Ts = 5 ms cases of the paper sweep, repeated, picked
+    from run_chunk's own output (documented result columns only); also warms the kernels."""
+    frame = run_chunk(space, np.arange(len(space), dtype=np.int64))
+    ids = frame["case_id"].to_numpy()[frame["sampling_time"].to_numpy() == 0.005]
+    return np.resize(ids, PUBLIC_CASES).astype(np.int64)
+
+
+def time_public(space, ids: np.ndarray, calls: int) -> dict:
+    """The paper cases through the public entry points, best of `calls`, seconds per case:
+    run_chunk(space, ids) whole (case table, kernel, result frame), the kernel part of it (its
+    own wall_time_s column) and the case table alone (space.cases(ids))."""
+    total, kernel, table, status = [], [], [], {}
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        space.cases(ids)
+        table.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        frame = run_chunk(space, ids)
+        total.append(time.perf_counter() - t0)
+        kernel.append(float(frame["wall_time_s"].iloc[0]))
+        status = frame["status"].value_counts().to_dict()
+    n = len(ids)
+    return {
+        "run_chunk_s_per_case": min(total) / n,
+        "kernel_s_per_case": min(kernel),
+        "case_table_s_per_case": min(table) / n,
+        "status": {str(k): int(v) for k, v in status.items()},
+    }
+
+
+def bench_case(all60: np.ndarray | None, paper: np.ndarray | None) -> dict:
+    """Group 2; a figure is None where the internals it calls are gone or changed."""
+
     def run(rows):
         metrics = np.empty((len(rows), L.N_METRICS))
         status = np.empty(len(rows), dtype=np.int64)
         simulate_many(rows, metrics, status)
         return metrics, status
 
-    jit_metrics, status = run(paper)
-    assert (status == L.STATUS_OK).all(), "a paper case diverged"
+    space = load_space(PAPER)
+    ids = paper_case_ids(space)
+    first = None if paper is None else internal(lambda: run(paper))
+    if first is not None:
+        assert (first[1] == L.STATUS_OK).all(), "a paper case diverged"
     lanes = lanes_of_engine()
-    width = math.lcm(len(paper), lanes)  # whole lockstep blocks of paper cases: 80 for 16 lanes
-    block = np.tile(paper, (width // len(paper), 1))
-    one_metrics = np.empty(L.N_METRICS)
-    no_trajectory = np.empty((0, L.N_TRAJECTORY_COLUMNS))
+    width = math.lcm(len(paper), lanes) if paper is not None else 0  # 80 cases for 16 lanes
+    engine_s = engine60 = single = None
     settle()
     with Background() as bg:
-        engine_s = best_of(lambda: run(block), 15) / width
-        engine60 = best_of(lambda: run(all60), 15) / len(all60)
-        single = best_of(lambda: simulate(paper[0], one_metrics, no_trajectory), 15)
+        public = time_public(space, ids, 15)
+        if first is not None:
+            block = np.tile(paper, (width // len(paper), 1))
+            engine_s = internal(lambda: best_of(lambda: run(block), 15) / width)
+            engine60 = internal(lambda: best_of(lambda: run(all60), 15) / len(all60))
+            no_trajectory = internal(lambda: np.empty((0, L.N_TRAJECTORY_COLUMNS)))
+            single = internal(
+                lambda: best_of(
+                    lambda: simulate(paper[0], np.empty(L.N_METRICS), no_trajectory), 15
+                )
+            )
 
-    naive = load_reference()
-    times, worst = [], 0.0
+    times, worst = [], None
     with Background() as bg_ref:
-        for i in (0, len(paper) - 1):  # K = 0 and K = 1.9
-            t0 = time.perf_counter()
-            ref_metrics, _, _ = naive.simulate(paper[i])
-            times.append(time.perf_counter() - t0)
-            rel = np.abs(ref_metrics - jit_metrics[i]) / np.maximum(np.abs(ref_metrics), 1e-300)
-            worst = max(worst, float(np.max(rel)))
-    reference = float(np.mean(times))
-    steps = paper[0, L.N_SAMPLES] * paper[0, L.N_SUB]
+        if first is not None:
+            naive = load_reference()
+            for i in (0, len(paper) - 1):  # K = 0 and K = 1.9
+                t0 = time.perf_counter()
+                found = internal(lambda: naive.simulate(paper[i]))  # noqa: B023
+                if found is None:
+                    times, worst = [], None
+                    break
+                times.append(time.perf_counter() - t0)
+                ref = found[0]
+                rel = np.abs(ref - first[0][i]) / np.maximum(np.abs(ref), 1e-300)
+                worst = max(worst or 0.0, float(np.max(rel)))
+    reference = float(np.mean(times)) if times else None
+    steps = internal(lambda: int(paper[0, L.N_SAMPLES] * paper[0, L.N_SUB]))
+
+    def ms(t):
+        return None if t is None else t * 1e3
+
     return {
         "lanes": lanes,
         "cases_per_timing": width,
-        "ms_per_paper_case_jit": engine_s * 1e3,
-        "ms_one_case_alone_jit": single * 1e3,
-        "ms_per_case_paper_sweep60_jit": engine60 * 1e3,
-        "ms_per_paper_case_reference": reference * 1e3,
+        "ms_per_paper_case_jit": ms(engine_s),
+        "ms_one_case_alone_jit": ms(single),
+        "ms_per_case_paper_sweep60_jit": ms(engine60),
+        "ms_per_paper_case_reference": ms(reference),
         "reference_cases_timed": len(times),
-        "ratio_reference_over_jit": reference / engine_s,
+        "ratio_reference_over_jit": None if None in (reference, engine_s) else reference / engine_s,
         "max_rel_diff_jit_vs_reference": worst,
-        "rk4_steps_per_case": int(steps),
-        "ns_per_rk4_step_jit": engine_s / steps * 1e9,
+        "rk4_steps_per_case": steps,
+        "ns_per_rk4_step_jit": None if None in (engine_s, steps) else engine_s / steps * 1e9,
+        "public_cases_per_timing": len(ids),
+        "ms_per_paper_case_run_chunk": public["run_chunk_s_per_case"] * 1e3,
+        "ms_per_paper_case_run_chunk_kernel": public["kernel_s_per_case"] * 1e3,
+        "ms_per_paper_case_case_table": public["case_table_s_per_case"] * 1e3,
+        "run_chunk_status": public["status"],
         "background_cores": bg.cores,
         "background_cores_reference": bg_ref.cores,
     }
@@ -335,6 +468,10 @@ def bench_case(all60: np.ndarray, paper: np.ndarray) -> dict:
 def command_path() -> str:
     local = Path(sys.executable).with_name("impulse-sweep")
     return str(local) if local.exists() else (shutil.which("impulse-sweep") or "impulse-sweep")
+
+
+class CommandFailed(RuntimeError):
+    """A measured command (or a comparison worker) exited with an error."""
 
 
 def measure(cmd: list[str], env: dict, log: Path) -> dict:
@@ -386,7 +523,9 @@ def measure(cmd: list[str], env: dict, log: Path) -> dict:
         proc.returncode = os.waitstatus_to_exitcode(status)
         bg.children_cpu = usage.ru_utime + usage.ru_stime
     if proc.returncode != 0:
-        sys.exit(f"bench: {' '.join(cmd)} failed ({proc.returncode}):\n{log.read_text()}")
+        raise CommandFailed(
+            f"bench: {' '.join(cmd)} failed ({proc.returncode}):\n{log.read_text()}"
+        )
     return {
         "wall_s": wall,
         "cpu_s": usage.ru_utime + usage.ru_stime,
@@ -504,6 +643,237 @@ def bench_paper_warm(work: Path, env: dict, repeat: int = 5) -> dict:
     return best
 
 
+# ------------------------------------------------------------------ 5. against a baseline commit
+
+
+def export_baseline(rev: str, work: Path) -> tuple[str, Path]:
+    """impulse_sweep/ of commit `rev` (git archive | tar -x) into work/baseline: its short hash
+    and the directory to put on PYTHONPATH."""
+    git = dict(capture_output=True, text=True, cwd=ROOT)
+    found = subprocess.run(["git", "rev-parse", "--verify", "--short", f"{rev}^{{commit}}"], **git)
+    if found.returncode != 0:
+        sys.exit(f"bench: --baseline {rev}: not a commit of this repository")
+    commit = found.stdout.strip()
+    src = work / "baseline"
+    src.mkdir()
+    archive = subprocess.Popen(
+        ["git", "archive", commit, "impulse_sweep"], stdout=subprocess.PIPE, cwd=ROOT
+    )
+    untar = subprocess.run(["tar", "-x", "-C", str(src)], stdin=archive.stdout)
+    archive.stdout.close()
+    if archive.wait() != 0 or untar.returncode != 0 or not (src / "impulse_sweep").is_dir():
+        sys.exit(f"bench: --baseline {rev}: could not export impulse_sweep/ of {commit}")
+    return commit, src
+
+
+class Worker:
+    """This script with --worker on one version's snapshot (PYTHONPATH) and numba cache: it
+    answers each request with the timings of `time_public`, one JSON line, so that two versions
+    are timed in turn while both stay loaded and warm."""
+
+    def __init__(self, src: Path, env: dict, log: Path):
+        self.src, self.log_path = src, log
+        self.log = open(log, "w")
+        self.proc = subprocess.Popen(
+            [sys.executable, str(Path(__file__).resolve()), "--worker"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log, text=True,
+            env=dict(env, NUMBA_NUM_THREADS="1"), cwd=ROOT,
+        )  # fmt: skip
+
+    def _read(self) -> dict:
+        line = self.proc.stdout.readline()
+        if not line:
+            self.log.flush()
+            raise CommandFailed(
+                f"bench: the worker on {self.src} died:\n{self.log_path.read_text()}"
+            )
+        return json.loads(line)
+
+    def ready(self) -> None:
+        """Wait for the worker's warm-up (compile or cache load, one untimed run)."""
+        package = Path(self._read()["package"])
+        assert package.is_relative_to(self.src), f"worker runs {package}, not {self.src}"
+
+    def cpu_s(self) -> float:
+        t = psutil.Process(self.proc.pid).cpu_times()
+        return t.user + t.system
+
+    def time(self, calls: int) -> dict:
+        settle()
+        with Background() as bg:
+            cpu0 = self.cpu_s()
+            self.proc.stdin.write(json.dumps({"calls": calls}) + "\n")
+            self.proc.stdin.flush()
+            answer = self._read()
+            bg.children_cpu = self.cpu_s() - cpu0
+        answer["background_cores"] = bg.cores
+        return answer
+
+    def close(self) -> None:
+        if self.proc.stdin:
+            self.proc.stdin.close()
+        self.proc.wait()
+        self.log.close()
+
+
+def worker() -> int:
+    """--worker: time the public entry points of the package on PYTHONPATH, on request."""
+    reply = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)  # anything else written to stdout goes to the log, not into the replies
+    load_package()
+    space = load_space(PAPER)
+    ids = paper_case_ids(space)  # also the warm-up: compiles or loads this version's kernels
+    time_public(space, ids, 1)
+    print(json.dumps({"package": impulse_sweep.__file__}), file=reply, flush=True)
+    for line in sys.stdin:
+        print(
+            json.dumps(time_public(space, ids, json.loads(line)["calls"])), file=reply, flush=True
+        )
+    return 0
+
+
+def figure(name: str, unit: str, runs: dict[str, list[dict]], key: str, scale: float) -> dict:
+    """One row of the comparison: the best (minimum) of each version's runs and their ratio."""
+    row: dict = {"figure": name, "unit": unit}
+    for version, measured in runs.items():
+        values = [r[key] * scale for r in measured]
+        row[version] = min(values)
+        row[f"{version}_runs"] = values
+        row[f"{version}_numba_cache_writes"] = sum(r.get("numba_cache_writes", 0) for r in measured)
+    row["ratio"] = row["current"] / row["baseline"]
+    row["background_cores_max"] = max(r["background_cores"] for m in runs.values() for r in m)
+    return row
+
+
+def bench_baseline(work: Path, env: dict, sizes, jobs: int, rounds: int, calls: int) -> dict:
+    """Groups 2-4's key figures for the baseline and the current snapshot, interleaved: in each
+    of `rounds` rounds the baseline, then the current code; each figure the best of its rounds.
+    Only public entry points are used (run_chunk, space.cases, the impulse-sweep command), so
+    the comparison holds while the engine's internals change."""
+    base_src = Path(os.environ["IMPULSE_BENCH_BASELINE"])
+    current_src = Path(impulse_sweep.__file__).resolve().parent.parent
+    rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and Path(p) != current_src]
+    envs = {
+        "baseline": dict(
+            env,
+            PYTHONPATH=os.pathsep.join([str(base_src), *rest]),
+            NUMBA_CACHE_DIR=str(work / "numba-cache-baseline"),
+        ),
+        "current": dict(env),  # the cache of groups 3-4, warm
+    }
+    srcs = {"baseline": base_src, "current": current_src}
+    # Warm-up, not timed: the baseline compiles its kernels into its own cache.
+    warmup = measure(paper_command(work / "cmp-warmup"), envs["baseline"], work / "cmp-warmup.log")
+    shutil.rmtree(work / "cmp-warmup")
+    runs: dict[str, dict[str, list[dict]]] = {}
+
+    def interleaved(key: str, one) -> None:
+        runs[key] = {"baseline": [], "current": []}
+        for i in range(rounds):
+            for version in ("baseline", "current"):
+                runs[key][version].append(one(version, i))
+
+    workers = {v: Worker(srcs[v], envs[v], work / f"worker-{v}.log") for v in envs}
+    try:
+        for w in workers.values():
+            w.ready()
+        interleaved("case", lambda version, i: workers[version].time(calls))
+    finally:
+        for w in workers.values():
+            w.close()
+
+    def command(cmd_of, name: str):
+        def one(version: str, i: int) -> dict:
+            out = work / f"cmp-{name}-{version}-{i}"
+            run = measure(cmd_of(out), envs[version], work / f"cmp-{name}-{version}-{i}.log")
+            run["status"] = statuses(out)
+            shutil.rmtree(out)
+            return run
+
+        return one
+
+    for n in sizes:
+        config = sweep_config(n, work)
+        interleaved(f"sweep{n}", command(
+            lambda out, config=config: [
+                command_path(), "run", str(config), "--out", str(out), "-j", str(jobs), "-q"
+            ], f"sweep{n}"))  # fmt: skip
+    interleaved("paper", command(paper_command, "paper"))
+
+    rows = [
+        figure("paper case through run_chunk, all included", "ms/case", runs["case"],
+               "run_chunk_s_per_case", 1e3),
+        figure("  of which the kernel: run_chunk's wall_time_s", "ms/case", runs["case"],
+               "kernel_s_per_case", 1e3),
+        figure("  the case table alone: space.cases", "ms/case", runs["case"],
+               "case_table_s_per_case", 1e3),
+    ]  # fmt: skip
+    rows += [
+        figure(f"sweep of {n:,} cases, impulse-sweep run -j {jobs}", "s", runs[f"sweep{n}"],
+               "wall_s", 1.0)
+        for n in sizes
+    ]  # fmt: skip
+    rows.append(
+        figure("impulse-sweep run configs/paper.yaml, warm", "s", runs["paper"], "wall_s", 1.0)
+    )
+    not_ok = {
+        f"{key} {version}": r["status"]
+        for key, by_version in runs.items()
+        for version, measured in by_version.items()
+        for r in measured
+        if set(r["status"]) != {"ok"}
+    }
+    return {
+        "rev": os.environ["IMPULSE_BENCH_BASELINE_REV"],
+        "baseline_commit": os.environ["IMPULSE_BENCH_BASELINE_COMMIT"],
+        "rounds": rounds,
+        "calls_per_round": calls,
+        "order": "baseline, current, baseline, current, ...",
+        "baseline_cold_warmup_wall_s": warmup["wall_s"],
+        "rows": rows,
+        "not_all_ok": not_ok,
+    }
+
+
+def baseline_markdown(b: dict, current: str) -> str:
+    """The comparison as a Markdown table, with the flags below it."""
+    base = b["baseline_commit"]
+    lines = [
+        f"| figure | baseline {base} | current {current} | current / baseline | busy cores |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    for r in b["rows"]:
+        digits = 3 if r["unit"] == "ms/case" else 2
+        name = r["figure"].strip()
+        name = ("- " + name) if r["figure"].startswith("  ") else name
+        lines.append(
+            f"| {name} ({r['unit']}) | {r['baseline']:.{digits}f} | {r['current']:.{digits}f} "
+            f"| {r['ratio']:.3f} | {r['background_cores_max']:.2f} |"
+        )
+    lines.append(
+        "\nbusy cores: the most that other processes kept busy during any one run of the row"
+    )
+    busy = max(r["background_cores_max"] for r in b["rows"])
+    if busy > BUSY:
+        lines.append(f"\n! machine busy: other processes used up to {busy:.2f} cores meanwhile")
+    compiled = sum(
+        r["baseline_numba_cache_writes"] + r["current_numba_cache_writes"] for r in b["rows"]
+    )
+    if compiled:
+        lines.append(f"\n! numba wrote {compiled} cache files during timed runs: it compiled")
+    for what, status in b["not_all_ok"].items():
+        lines.append(f"\n! {what}: status {status} (not all ok)")
+    return "\n".join(lines) + "\n"
+
+
+def print_baseline(b: dict, current: str) -> None:
+    rev = b["rev"] if b["rev"] == b["baseline_commit"] else f"{b['rev']} ({b['baseline_commit']})"
+    title = (
+        f"5. against baseline {rev}, interleaved (baseline, current, ...), best of {b['rounds']}"
+    )
+    print(f"{title}\n{'-' * len(title)}\n\n{b['markdown']}", flush=True)
+
+
 # ------------------------------------------------------------------ report
 
 
@@ -561,33 +931,50 @@ def verdict(value: float, target: float) -> str:
     return f"{'met' if value <= target else 'MISSED'} (target <= {target:g})"
 
 
+def fmt(value: float | None, spec: str, unit: str = "") -> str:
+    """value formatted, or NA where the internals that measure it are gone or changed."""
+    return NA if value is None else f"{value:{spec}}{' ' + unit if unit else ''}"
+
+
 def print_dynamics(d: dict) -> None:
     rows = [
         ("scalar joint_accelerations (libm sin/cos):", ""),
-        ("  independent states (throughput)", f"{d['ns_per_eval_independent']:6.1f} ns/eval"),
-        ("  chained, as in scalar RK4 (latency)", f"{d['ns_per_eval_chained']:6.1f} ns/eval"),
-        ("  link_trig alone (3 sin/cos pairs)", f"{d['ns_per_link_trig']:6.1f} ns"),
+        ("  independent states (throughput)", fmt(d["ns_per_eval_independent"], "6.1f", "ns/eval")),
+        ("  chained, as in scalar RK4 (latency)", fmt(d["ns_per_eval_chained"], "6.1f", "ns/eval")),
+        ("  link_trig alone (3 sin/cos pairs)", fmt(d["ns_per_link_trig"], "6.1f", "ns")),
     ]
     for width, ns in d["ns_per_lane_eval_lockstep"].items():
-        rows.append((f"lockstep accelerations_lanes, {width} lanes", f"{ns:6.1f} ns/eval/case"))
+        rows.append(
+            (f"lockstep accelerations_lanes, {width} lanes", fmt(ns, "6.1f", "ns/eval/case"))
+        )
+    if not d["ns_per_lane_eval_lockstep"]:
+        rows.append(("lockstep accelerations_lanes", NA))
     title = "1. dynamics evaluation (sin/cos, M, h, g, the 3x3 solve), jitted, one thread"
     print(table(title, rows, [d["background_cores"]]), flush=True)
 
 
 def print_case(c: dict) -> None:
     jit = c["ms_per_paper_case_jit"]
+    met = "" if jit is None else f"  {verdict(jit, TARGETS['ms_per_paper_case'])}"
     title = "2. one paper case (Ts 5 ms, 1 ms RK4 steps, 2 s), single-threaded"
     print(table(title, [
-        (f"jitted engine, {c['cases_per_timing']} cases ({c['lanes']}-lane blocks)",
-         f"{jit:8.3f} ms/case  {verdict(jit, TARGETS['ms_per_paper_case'])}"),
-        ("  per RK4 step of a case (all included)", f"{c['ns_per_rk4_step_jit']:8.0f} ns"),
-        ("jitted, one case alone (simulate)", f"{c['ms_one_case_alone_jit']:8.3f} ms"),
+        (f"jitted engine, {c['cases_per_timing']} cases ({c['lanes']}-lane blocks)"
+         if c["cases_per_timing"] else "jitted engine (simulate_many)",
+         fmt(jit, "8.3f", "ms/case") + met),
+        ("  per RK4 step of a case (all included)", fmt(c["ns_per_rk4_step_jit"], "8.0f", "ns")),
+        ("jitted, one case alone (simulate)", fmt(c["ms_one_case_alone_jit"], "8.3f", "ms")),
         ("jitted, simulate_many(the 60 paper-sweep cases)",
-         f"{c['ms_per_case_paper_sweep60_jit']:8.3f} ms/case"),
+         fmt(c["ms_per_case_paper_sweep60_jit"], "8.3f", "ms/case")),
+        (f"run_chunk (public), {c['public_cases_per_timing']} cases, all included",
+         fmt(c["ms_per_paper_case_run_chunk"], "8.3f", "ms/case")),
+        ("  of which the kernel (its wall_time_s)",
+         fmt(c["ms_per_paper_case_run_chunk_kernel"], "8.3f", "ms/case")),
+        ("  the case table alone (space.cases)",
+         fmt(c["ms_per_paper_case_case_table"], "8.3f", "ms/case")),
         (f"NumPy reference (mean of {c['reference_cases_timed']} cases)",
-         f"{c['ms_per_paper_case_reference']:8.1f} ms/case"),
-        ("ratio reference / jitted", f"{c['ratio_reference_over_jit']:8.0f} x"),
-        ("max relative difference of metrics", f"{c['max_rel_diff_jit_vs_reference']:8.1e}"),
+         fmt(c["ms_per_paper_case_reference"], "8.1f", "ms/case")),
+        ("ratio reference / jitted", fmt(c["ratio_reference_over_jit"], "8.0f", "x")),
+        ("max relative difference of metrics", fmt(c["max_rel_diff_jit_vs_reference"], "8.1e")),
     ], [c["background_cores"], c["background_cores_reference"]]), flush=True)  # fmt: skip
 
 
@@ -637,8 +1024,9 @@ def print_paper(p: dict) -> None:
        warm["numba_cache_writes"] + start["numba_cache_writes"]), flush=True)  # fmt: skip
 
 
-def snapshot_and_reexec(argv: list[str]) -> None:
-    """Copy impulse_sweep/ to a temporary directory and re-run this script against the copy."""
+def snapshot_and_reexec(argv: list[str], baseline: str | None) -> None:
+    """Copy impulse_sweep/ to a temporary directory and re-run this script against the copy;
+    with a baseline, export that commit's impulse_sweep/ beside it first."""
     work = Path(tempfile.mkdtemp(prefix="impulse-bench-"))
     src = work / "src"
     shutil.copytree(
@@ -651,6 +1039,17 @@ def snapshot_and_reexec(argv: list[str]) -> None:
         NUMBA_CACHE_DIR=str(work / "numba-cache-bench"),
         PYTHONPATH=os.pathsep.join(filter(None, [str(src), os.environ.get("PYTHONPATH")])),
     )
+    if baseline:
+        try:
+            commit, base_src = export_baseline(baseline, work)
+        except BaseException:
+            shutil.rmtree(work, ignore_errors=True)
+            raise
+        env.update(
+            IMPULSE_BENCH_BASELINE=str(base_src),
+            IMPULSE_BENCH_BASELINE_REV=baseline,
+            IMPULSE_BENCH_BASELINE_COMMIT=commit,
+        )
     sys.stdout.flush()
     os.execve(sys.executable, [sys.executable, str(Path(__file__).resolve()), *argv], env)
 
@@ -664,13 +1063,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=1, help="runs per sweep and cold run [1]")
     parser.add_argument("--keep", action="store_true", help="keep the temporary directory")
     parser.add_argument(
+        "--baseline",
+        metavar="REV",
+        help="also time the key figures of commit REV and of the current code, interleaved",
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="rounds of the baseline comparison (baseline, current each round; best kept) [3]",
+    )
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # see Worker
+    parser.add_argument(
         "--settle", type=float, default=0.0, metavar="SECONDS",
         help="before each measurement, wait up to this long for other processes to go quiet",
     )  # fmt: skip
     args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error("--rounds must be at least 1")
     SETTLE["seconds"] = args.settle
+    if args.worker:
+        return worker()
     if "IMPULSE_BENCH_WORK" not in os.environ:
-        snapshot_and_reexec(argv)  # does not return
+        snapshot_and_reexec(argv, args.baseline)  # does not return
     work = Path(os.environ["IMPULSE_BENCH_WORK"])
     load_package()
     assert Path(impulse_sweep.__file__).is_relative_to(work), "not running on the snapshot"
@@ -685,20 +1100,39 @@ def main(argv: list[str] | None = None) -> int:
     )
     try:
         all60, paper = paper_params()
-        results["dynamics"] = bench_dynamics(paper[0])
+        results["dynamics"] = bench_dynamics(None if paper is None else paper[0])
         print_dynamics(results["dynamics"])
         results["case"] = bench_case(all60, paper)
         print_case(results["case"])
+        results["internals_changed"] = list(CHANGED)
+        if CHANGED:
+            reasons = "".join(f"\n  {why}" for why in dict.fromkeys(CHANGED))
+            print(f"n/a: the engine internals of these rows are gone or changed:{reasons}\n")
 
         env = dict(os.environ)
         # Cold paper runs first: the last one's fresh cache serves the sweeps and warm runs.
         cold = bench_paper_cold(work, env, args.repeat)
         sizes = SWEEP_SIZES[:2] if args.quick else SWEEP_SIZES
-        case_s = results["case"]["ms_per_paper_case_jit"] / 1e3
-        results["sweeps"] = bench_sweeps(sizes, work, env, args.jobs, args.repeat, case_s)
+        case = results["case"]
+        case_ms = case["ms_per_paper_case_jit"] or case["ms_per_paper_case_run_chunk_kernel"]
+        results["sweeps"] = bench_sweeps(sizes, work, env, args.jobs, args.repeat, case_ms / 1e3)
         print_sweeps(results["sweeps"])
         results["paper"] = {"cold": cold, "warm": bench_paper_warm(work, env)}
         print_paper(results["paper"])
+        if args.baseline:
+            compared = (10_000,) if args.quick else SWEEP_SIZES[1:]
+            calls = 20 if args.quick else 40
+            try:
+                b = bench_baseline(work, env, compared, args.jobs, args.rounds, calls)
+            except CommandFailed as error:  # e.g. the baseline refuses today's configs
+                results["baseline"] = {"rev": args.baseline, "error": str(error)}
+                print(f"5. against baseline {args.baseline}: failed\n{error}", flush=True)
+            else:
+                b["markdown"] = baseline_markdown(b, m["commit"])
+                results["baseline"] = b
+                print_baseline(b, m["commit"])
+    except CommandFailed as error:
+        sys.exit(str(error))
     finally:
         if args.keep:
             print(f"kept {work}")
