@@ -23,6 +23,7 @@ import typer
 from .api import load_space
 from .cases import MAX_CASES
 from .errors import ConfigError, InputError, OutputError, RunError
+from .runner import Backend
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -86,16 +87,23 @@ def handles_errors(command):
     return wrapper
 
 
-@app.command()
-@handles_errors
+def command(example: str):
+    """Register a command: its errors handled, one example at the end of its --help."""
+
+    def register(function):
+        return app.command(epilog=f"Example: {example}")(handles_errors(function))
+
+    return register
+
+
+@command("impulse-sweep validate configs/paper.yaml --set simulation.sampling_time=0.01")
 def validate(config: ConfigPath, set_: SetOption = None, max_cases: MaxCases = MAX_CASES) -> None:
     """Check a config and print its number of cases, without running anything."""
     space = load_space(config, set_ or [], max_cases)
     typer.echo(f"{config}: ok, {space.n_cases} cases")
 
 
-@app.command()
-@handles_errors
+@command("impulse-sweep run configs/paper.yaml -j 2")
 def run(
     config: ConfigPath,
     out: Annotated[
@@ -105,7 +113,9 @@ def run(
         int | None,
         typer.Option("--jobs", "-j", min=1, help="Worker processes [default: all cores]."),
     ] = None,
-    backend: Annotated[str, typer.Option(help="loky (this machine) or dask (a cluster).")] = "loky",
+    backend: Annotated[
+        Backend, typer.Option(help="loky (this machine) or dask (a cluster).")
+    ] = Backend.loky,
     scheduler: Annotated[
         str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786.")
     ] = None,
@@ -125,8 +135,6 @@ def run(
     """Run a sweep into one Parquet dataset (resumes an interrupted run of the same config)."""
     from . import runner
 
-    if backend not in ("loky", "dask"):
-        raise ConfigError(f"--backend {backend!r}: allowed: loky, dask")
     if scheduler and backend != "dask":
         raise ConfigError("--scheduler needs --backend dask")
     space = load_space(config, set_ or [], max_cases)
@@ -206,8 +214,7 @@ class _progress:
         return False
 
 
-@app.command()
-@handles_errors
+@command("impulse-sweep simulate configs/paper.yaml --case 3 --out traj.parquet")
 def simulate(
     config: ConfigPath,
     case: Annotated[int, typer.Option(help="Case number of the sweep [default: 0].")] = 0,
@@ -260,8 +267,7 @@ YAxis = Annotated[
 ]
 
 
-@app.command()
-@handles_errors
+@command("impulse-sweep contour results/paper --metric peak_err_x")
 def contour(
     results_dir: ResultsDir,
     metric: Annotated[
@@ -283,8 +289,7 @@ def contour(
         typer.echo(save_figure(figure, path))
 
 
-@app.command()
-@handles_errors
+@command("impulse-sweep table results/paper --format md")
 def table(
     results_dir: ResultsDir,
     where: WhereOption = None,
@@ -306,8 +311,7 @@ def table(
     typer.echo(text, nl=False)
 
 
-@app.command()
-@handles_errors
+@command("impulse-sweep plot configs/paper.yaml --what x --compare payload.force=0")
 def plot(
     source: Annotated[Path, typer.Argument(help="A config, or a trajectory of simulate --out.")],
     case: Annotated[int | None, typer.Option(help="Case of the sweep (default: 0).")] = None,
@@ -329,8 +333,7 @@ def plot(
     typer.echo(save_figure(figure, path))
 
 
-@app.command()
-@handles_errors
+@command("impulse-sweep compare results/paper-variants")
 def compare(
     results_dir: ResultsDir,
     top: Annotated[int, typer.Option(min=1, help="How many variants to print.")] = 10,

@@ -25,6 +25,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from enum import StrEnum
 from importlib import metadata
 from pathlib import Path
 
@@ -54,6 +55,13 @@ Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 # in the calling process: starting workers (Python, Numba's cache) costs about that much.
 SECONDS_PER_STEP = 1.2e-7  # one RK4 step of a case, all included (`make bench`: 117 ns)
 IN_PROCESS_SECONDS = 2.0
+
+
+class Backend(StrEnum):
+    """Where the chunks run: worker processes on this machine, or a dask.distributed cluster."""
+
+    loky = "loky"
+    dask = "dask"
 
 
 @dataclass
@@ -216,7 +224,7 @@ def run(
     out_dir: Path,
     *,
     jobs: int | None = None,
-    backend: str = "loky",
+    backend: Backend | str = Backend.loky,
     scheduler: str | None = None,
     chunk_size: int | None = None,
     overwrite: bool = False,
@@ -236,6 +244,7 @@ def run(
         engine's `simulate_many`; replaceable in tests (a module-level function).
     """
     out_dir = Path(out_dir)
+    backend = Backend(backend)
     digest = config_hash(space)
     prepare(out_dir, digest, overwrite)
     try:

@@ -516,3 +516,21 @@ def test_config_path_with_spaces_is_named_as_given(tmp_path):
     result = invoke("validate", config)
     assert result.exit_code == 2
     assert str(config) in result.output
+
+
+def test_every_command_has_help_ending_in_one_example_of_itself():
+    from impulse_sweep.cli import app
+
+    names = [c.name or c.callback.__name__ for c in app.registered_commands]
+    assert {"validate", "run", "simulate", "contour", "table", "plot", "compare"} <= set(names)
+    listing = invoke("--help").output
+    for name in names:
+        assert re.search(rf"^\W*{name}\s+\S", listing, re.M), f"{name} has no summary"
+        result = invoke(name, "--help")
+        assert result.exit_code == 0, name
+        text = " ".join(result.output.split())  # help is re-wrapped to the terminal
+        assert text.rstrip().split("Example: ")[-1].startswith(f"impulse-sweep {name} "), name
+        example = text.rsplit("Example: ", 1)[1].split()
+        for token in example:  # the example uses only options the command has
+            if token.startswith("-"):
+                assert token in text.split("Example: ")[0], f"{name}: {token}"
