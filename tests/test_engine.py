@@ -8,6 +8,7 @@ determinism contract of `simulate_many`.
 
 import functools
 import math
+import os
 
 import naive
 import numpy as np
@@ -627,6 +628,9 @@ def test_the_plant_not_the_model_moves():
     assert_allclose(m_heavy, naive.simulate(heavy)[0], rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.skipif(
+    os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="inspects compiled code"
+)
 def test_the_lockstep_derivative_is_vectorized():
     # LLVM vectorizes accelerations_lanes only while it can check at run time that no written
     # row overlaps a read one; one more array row read or written per lane can silently undo

@@ -55,7 +55,9 @@ def arm_constants_lanes(arm, out):
     Lane-major, so that a lane's constants are one contiguous row for the scalar kernels.
     """
     for i in range(arm.shape[1]):
-        out[i] = arm_constants(arm, i)
+        k = arm_constants(arm, i)
+        for c in range(N_CONSTANTS):  # element by element: no shape-check code to compile
+            out[i, c] = k[c]
 
 
 @jit

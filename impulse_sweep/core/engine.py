@@ -23,7 +23,7 @@ from .dynamics import (
     impulse_response,
     rigid_coefficients,
 )
-from .jit import jit
+from .jit import jit, jit_inline
 from .kinematics import desired_state, tip_pose
 from .laws import feedforward, impulse_law
 from .layout import (
@@ -143,12 +143,15 @@ def simulate_lanes(b, w, metrics, status, trajectory):
     ts = b.sim[SAMPLING_TIME].copy()
     h = ts / n_sub
     S, C, E = w.state, w.damping, w.inputs
-    C[:] = b.loads[DAMPING : DAMPING + 3]
+    for j in range(3):
+        for i in range(n):
+            C[j, i] = b.loads[DAMPING + j, i]
     alive = np.ones(n, dtype=np.bool_)
     same_path = _same_path(b)
     for i in range(n):
         desired_state(b.task, b.model, i, 0.0, w.desired[i])
-        S[:, i] = w.desired[i, DESIRED_Q : DESIRED_QD + 3]
+        for j in range(RIGID_STATE):
+            S[j, i] = w.desired[i, DESIRED_Q + j]
     metrics[:] = 0.0
     status[:] = STATUS_OK
 
@@ -156,7 +159,8 @@ def simulate_lanes(b, w, metrics, status, trajectory):
         for i in range(n):
             d = w.desired[i]
             if i > 0 and same_path:  # the same inputs give the same bits: compute once
-                d[:] = w.desired[0]
+                for j in range(N_DESIRED):
+                    d[j] = w.desired[0, j]
             else:
                 desired_state(b.task, b.model, i, step * ts[i], d)
             _track(b.plant, i, d, S, metrics[i])
@@ -190,7 +194,7 @@ def simulate_lanes(b, w, metrics, status, trajectory):
         _finish(metrics[i], n_samples, alive[i])
 
 
-@jit
+@jit_inline
 def _track(plant, i, d, S, m):
     """Tip error of lane i against the desired pose: the peak, final and RMS sums."""
     pose = tip_pose(
@@ -203,7 +207,7 @@ def _track(plant, i, d, S, m):
         m[FINAL_ERR + j] = err
 
 
-@jit
+@jit_inline
 def _record_state(row, t, plant, d, S):
     """Lane 0's sample into a trajectory row; the control columns NaN until it acts."""
     row[TR_T] = t
@@ -220,7 +224,7 @@ def _record_state(row, t, plant, d, S):
         row[TR_IMPULSE + j] = np.nan
 
 
-@jit
+@jit_inline
 def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
     """Sum the correction impulse |J_k| and the feedforward impulse |tau_ff| Ts per joint."""
     for j, (ff, jk) in enumerate(((ff1, j1), (ff2, j2), (ff3, j3))):
@@ -228,7 +232,7 @@ def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
         m[FEEDFORWARD_IMPULSE + j] += abs(ff) * ts
 
 
-@jit
+@jit_inline
 def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
     """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by M_plant^-1 J."""
     T = HELD_TORQUE
@@ -243,7 +247,7 @@ def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
         control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
 
 
-@jit
+@jit_inline
 def _plant_inputs(loads, global_sub, control, E):
     """Joint torques and tip force over one substep: the held torque, payload, disturbance.
 
@@ -284,10 +288,16 @@ def _bounded(state):
 
 @jit
 def _take(src, columns, dst):
-    """dst[:, lane] = src[:, columns[lane]] for every block."""
+    """dst[:, lane] = src[:, columns[lane]] for every block.
+
+    Element by element: a slice assignment compiles numba's shape-mismatch error path, which
+    costs seconds of first-run compile time per array type.
+    """
     for block in range(len(src)):
+        s, d = src[block], dst[block]
         for lane in range(len(columns)):
-            dst[block][:, lane] = src[block][:, columns[lane]]
+            for f in range(s.shape[0]):
+                d[f, lane] = s[f, columns[lane]]
 
 
 @jit
@@ -315,7 +325,8 @@ def simulate(blocks, metrics, trajectory):
     out = np.empty((LANES, metrics.shape[0]))
     status = np.empty(LANES, dtype=np.int64)
     simulate_lanes(block, workspace(LANES), out, status, trajectory)
-    metrics[:] = out[0]
+    for j in range(metrics.shape[0]):
+        metrics[j] = out[0, j]
     return status[0]
 
 
@@ -352,6 +363,7 @@ def run_blocks(blocks, order, group, metrics, status):
         _take(blocks, columns, block)
         simulate_lanes(block, work, out, codes, no_trajectory)
         for lane in range(stop - start):
-            metrics[order[start + lane]] = out[lane]
+            for j in range(out.shape[1]):
+                metrics[order[start + lane], j] = out[lane, j]
             status[order[start + lane]] = codes[lane]
         start = stop

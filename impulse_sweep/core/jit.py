@@ -56,3 +56,7 @@ for _locator in (_InTree, _UserProvided):
 # cache=True: compile once per machine, reuse across processes and runs.
 # error_model="numpy": float division by zero gives inf/nan (caught as divergence), no raise.
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+# Small per-sample steps, inlined into the case loop at Numba's level: a call per lane and
+# sample costs about as much as the step itself.
+jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")

@@ -7,7 +7,7 @@ law, chosen per lane by the law block's id, so a new law is a new function here.
 """
 
 from .dynamics import inverse_dynamics
-from .jit import jit
+from .jit import jit_inline
 from .layout import (
     DAMPING,
     DESIRED_Q,
@@ -20,7 +20,7 @@ from .layout import (
 )
 
 
-@jit
+@jit_inline
 def feedforward(k, loads, i, d):
     """Computed-torque feedforward (eq. 16) of lane i at the desired state, with its damping.
 
@@ -39,7 +39,7 @@ def feedforward(k, loads, i, d):
     return ff1, ff2, ff3
 
 
-@jit
+@jit_inline
 def impulse_law(law, i, d, S):
     """Correction impulse J = I_r (e_dot + lambda e) (eqs. 20-22) of lane i; S: plant states."""
     lam = law[POSITION_GAIN, i]
