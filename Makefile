@@ -23,6 +23,7 @@ lint: install
 
 test: install lint
 	$(BIN)/python -m pytest -q
+	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -m nojit  # the kernels' Python, unjitted
 
 paper: install
 	IMPULSE_SWEEP=$(BIN)/impulse-sweep bash scripts/paper.sh

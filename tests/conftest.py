@@ -1,6 +1,13 @@
-"""Shared hypothesis strategies for the model tests (arms, joint angles, joint rates)."""
+"""Shared hypothesis strategies for the model tests (arms, joint angles, joint rates).
+
+Also marks the whole of the model test files `nojit`: with the engine tests marked one by
+one, they make the NUMBA_DISABLE_JIT=1 pass of `make test` (the kernels run as Python).
+"""
+
+from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import strategies as st
 
 from impulse_sweep.arm import YANG3R, Arm
@@ -30,3 +37,12 @@ def random_arms(draw) -> Arm:
 arms = st.one_of(st.just(YANG3R), random_arms())
 joint_angles = _triple(-2 * np.pi, 2 * np.pi).map(np.array)
 joint_rates = _triple(-10.0, 10.0).map(np.array)
+
+
+NOJIT_FILES = {"test_dynamics.py", "test_kinematics.py", "test_registry.py"}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if Path(str(item.fspath)).name in NOJIT_FILES:
+            item.add_marker(pytest.mark.nojit)

@@ -647,3 +647,43 @@ def test_the_lockstep_derivative_is_vectorized():
     )  # fmt: skip
     (ir,) = fresh.inspect_llvm().values()
     assert "vector.body" in ir
+
+
+# ---------------------------------------------------------------- short cases, every option
+# Light enough for the NUMBA_DISABLE_JIT=1 pass (`make test`), which runs the kernels as plain
+# Python so that their lines are exercised (and measured by coverage) too.
+
+SHORT_CASES = {
+    "instant_known_damped_plant": case(
+        duration=0.1, sampling_time=0.01, max_step=0.004, payload_known=True,
+        damping=(0.5, 0.3, 0.1), position_gain=2.0, disturbance_time=0.043,
+        disturbance_torque=(1.0, -2.0, 0.5), disturbance_force=(3.0, -4.0),
+    ) | {"plant": naive._arm_fields(naive.Arm(
+        naive.YANG3R.length, (0.3, 0.2, 0.08), (4.0, 4.2, 3.5), (1.1, 0.5, 0.12), 9.81
+    ))},
+    "hold_cubic_down": case(
+        duration=0.1, t_end=0.12, sampling_time=0.02, max_step=0.02, profile=L.PROFILE_CUBIC,
+        elbow=-1.0, impulse_mode=L.IMPULSE_HOLD, rotor_inertia=(0.4, 0.3, 0.05),
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.nojit
+@pytest.mark.parametrize("name", list(SHORT_CASES))
+def test_short_cases_match_the_reference(name):
+    metrics, status, trajectory = run(SHORT_CASES[name])
+    ref_metrics, ref_status, ref_trajectory = naive.simulate(SHORT_CASES[name])
+    assert status == ref_status == L.STATUS_OK
+    assert_allclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)
+    assert_trajectories_match(trajectory, ref_trajectory)
+
+
+@pytest.mark.nojit
+def test_short_cases_in_one_block_equal_each_alone():
+    cases = [*SHORT_CASES.values(), DIVERGING["huge_disturbance"] | {
+        "sim": {**DIVERGING["huge_disturbance"]["sim"], "n_samples": 55}}]  # fmt: skip
+    metrics, status = run_many(cases)
+    assert list(status) == [L.STATUS_OK, L.STATUS_OK, L.STATUS_DIVERGED]
+    for i, c in enumerate(cases):
+        alone, alone_status, _ = run(c, record=False)
+        assert alone_status == status[i] and np.array_equal(alone, metrics[i], equal_nan=True)

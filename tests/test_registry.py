@@ -4,6 +4,7 @@ The schema, the case-table columns, the packing into the engine's blocks, the ke
 and docs/config.md must all agree with it; the engine's cache is keyed on its sources.
 """
 
+import os
 import shutil
 from pathlib import Path
 
@@ -124,6 +125,7 @@ def test_component_paths_round_trip():
             assert cfg.split_path(path)[0] == p.path
 
 
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="no cache to key")
 def test_the_engine_cache_is_keyed_on_all_core_sources(tmp_path):
     # Every kernel's cache stamp is the fingerprint of core/'s sources, so an edit to a
     # called function or to layout's indices never leaves a stale kernel.
