@@ -259,12 +259,15 @@ def _take(values: pd.Series, index: np.ndarray) -> Any:
 
 
 def resolve(table: pd.DataFrame) -> pd.DataFrame:
-    """Fill defaults that depend on other fields: t_end, rotor inertia, and K_i = C_i / I_i."""
-    table["t_end"] = table["t_end"].astype(float).fillna(table["duration"])
+    """Fill defaults that depend on other fields: the registry's `default_from` (t_end, the
+    rotor inertia) and K_i = C_i / I_i."""
+    for param in params.PARAMS:
+        if param.default_from:
+            source = params.BY_PATH[param.default_from].columns
+            for column, default in zip(param.columns, source, strict=True):
+                table[column] = table[column].astype(float).fillna(table[default])
     for j in (1, 2, 3):
         inertia = table[f"inertia{j}"].astype(float)
-        rotor = table[f"rotor_inertia{j}"].astype(float)
-        table[f"rotor_inertia{j}"] = rotor.fillna(inertia)
         K, C = table[f"K{j}"].astype(float), table[f"C{j}"].astype(float)
         table[f"given_both{j}"] = K.notna() & C.notna()
         table[f"C{j}"] = C.fillna(K * inertia).fillna(0.0)

@@ -333,9 +333,9 @@ def current_vector(config: Config, base: str) -> list:
     section, field = base.split(".")
     if section == "arm":
         return list(getattr(config.arm_spec(), field))
-    if base == "controller.rotor_inertia" and config.controller.rotor_inertia is None:
-        return list(config.arm_spec().inertia)
     value = getattr(getattr(config, section), field)
+    if value is None and params.BY_PATH[base].default_from:  # the leaf it defaults to
+        return current_vector(config, params.BY_PATH[base].default_from)
     return [None] * 3 if value is None else list(value)
 
 

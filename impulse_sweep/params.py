@@ -50,6 +50,8 @@ class Param:
     description : one line, for docs/config.md and the Parquet field metadata.
     default : the default as written in YAML; None with `derived` when it depends on others.
     derived : how an unset default is filled (prose, for the docs); "" when `default` is set.
+    default_from : the leaf whose resolved value an unset (null) value takes, component by
+        component (the rotor inertia of eq. 20 defaults to the link inertias).
     kind : "real", "bool" or a StrEnum of the allowed strings.
     low, high : the allowed closed range; `low_open` makes the low end exclusive (> low).
     typical : (low, high) of physically plausible values; outside, a warning (likely unit slip).
@@ -68,6 +70,7 @@ class Param:
     description: str
     default: Any = None
     derived: str = ""
+    default_from: str = ""
     kind: Any = "real"
     low: float | None = None
     high: float | None = None
@@ -142,6 +145,7 @@ PARAMS: tuple[Param, ...] = (
           typical=(1e-5, 0.5), block="sim", fields=("sampling_time",), recorded=True),
     Param("simulation.t_end", ("t_end",), "s",
           "simulated time, a whole number of Ts, >= duration", derived="the duration",
+          default_from="trajectory.duration",
           low=0, low_open=True, typical=(1e-3, 100), optional=True),
     Param("simulation.max_step", ("max_step",), "s",
           "largest RK4 substep; substeps per Ts = ceil(Ts / max_step - 1e-9)", default=0.001,
@@ -149,7 +153,8 @@ PARAMS: tuple[Param, ...] = (
     # The controller (eqs. 16, 20-22).
     Param("controller.rotor_inertia", _vec("rotor_inertia"), "kg m^2",
           "I of eq. 20, the inertia that scales the correction impulse",
-          derived="the arm's link inertias", low=0, typical=(0, 100), block="law",
+          derived="the arm's link inertias", default_from="arm.inertia", low=0,
+          typical=(0, 100), block="law",
           fields=_vec("rotor_inertia"), broadcast=True, optional=True, recorded=True),
     Param("controller.position_gain", ("position_gain",), "1/s",
           "lambda: J = I (e_dot + lambda e)", default=0.0, low=0, typical=(0, 1e4), block="law",
