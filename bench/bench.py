@@ -12,17 +12,23 @@
    from the array, so successive calls may overlap in the out-of-order core (a throughput
    figure); "chained": each call's result feeds the next call's angles and rates, as the 4
    stages of an RK4 step do (a latency figure). `link_trig` alone (the 3 sin/cos pairs) is
-   timed the same way, for scale. Where the engine advances cases in lockstep
+   timed the same way, for scale. The scalar calls take the arm constants of the case's
+   plant (`arm_constants(plant_block, 0)`). The lockstep form the engine uses
    (`accelerations_lanes`: the same formulas over (6, n) state arrays, polynomial sin/cos,
-   vectorized by LLVM), that is timed too, per call of its block width (engine.LANES) and of
-   4,096 lanes, as ns per evaluation per case.
+   vectorized by LLVM) reads each lane's own arm from per-lane coefficients P
+   (N_COEFFICIENTS, n), built as the engine builds them (`arm_constants_lanes`, then
+   `rigid_coefficients`; here every lane has the paper case's plant, which does not change
+   the work: the loop never branches on the values); it is timed per call of its block width
+   (engine.LANES) and of 4,096 lanes, as ns per evaluation per case.
 2. ms per paper case (Ts = 5 ms, max_step = 1 ms, 2 s: 2,000 RK4 steps, trajectory generation,
-   control and metrics), single-threaded: `core.engine.simulate_many` over the paper sweep's 20
-   Ts = 5 ms cases repeated to whole lockstep blocks (80 cases for 16 lanes), best of 15 calls,
-   divided by the number of cases; also one case alone (`simulate`, which runs a whole block)
-   and simulate_many over the 60 cases of configs/paper.yaml as they come. The NumPy reference
-   (`tests/naive.py`, imported by path) runs 2 of the cases once each; their ratio, and the
-   largest relative difference of the metrics of the two implementations. Through the public
+   control and metrics), single-threaded: `core.engine.simulate_many` on the parameter blocks
+   (`cases.pack`) of the paper sweep's 20 Ts = 5 ms cases repeated to whole lockstep blocks
+   (80 cases for 16 lanes), best of 15 calls, divided by the number of cases; also one case
+   alone (`simulate` on a one-case block, which runs a whole block of copies of it) and
+   simulate_many over the 60 cases of configs/paper.yaml as they come. The NumPy reference
+   (`tests/naive.py`, imported by path, on each case's blocks by field name) runs 2 of the
+   cases once each; their ratio, and the largest relative difference of the metrics of the
+   two implementations. Through the public
    entry points too, which do not change with the engine: `runner.run_chunk(space, ids)` on the
    same 20 cases repeated to 80 (found from run_chunk's own result columns), all included (case
    table, kernel, result frame), the kernel part of it (run_chunk's `wall_time_s` column, the
@@ -58,11 +64,17 @@
    sweeps of group 3 (10,000 and 100,000 cases; 10,000 with --quick); and group 4's warm run.
    The case and sweep configs are the working tree's, for both versions.
 
-Engine internals: groups 1-2 call the engine's internals directly (joint_accelerations,
-accelerations_lanes, simulate, simulate_many, the flat parameter rows of core/layout). Where one
-is missing or no longer fits (its call raises AttributeError, TypeError, a numba typing error,
+Engine internals: groups 1-2 call the engine's internals directly, in their parameter-block
+form (79b36b8 on; accelerations_lanes on per-lane coefficients P, 477f2fe on): `cases.pack`
+(a case table -> `core.layout.Blocks` of (field, case) arrays), `core.dynamics`
+(arm_constants(arm_block, i), arm_constants_lanes, rigid_coefficients, joint_accelerations,
+link_trig, accelerations_lanes(P, X, E, C, out)) and `core.engine` (simulate(blocks, metrics,
+trajectory), simulate_many(blocks, metrics, status)). The flat parameter rows of earlier
+engines (`cases.params_of`, up to fbf5173) are not supported any more. Where an internal is
+missing or no longer fits (its call raises AttributeError, TypeError, a numba typing error,
 ...), its row reads "n/a (internals changed)" and the reason is kept in the JSON
-(`internals_changed`); the public figures and groups 3-5 do not depend on them.
+(`internals_changed`); the public figures and groups 3-5 do not depend on them (group 5 times
+both versions through public entry points only).
 
 Snapshot and numba caches: the script first copies impulse_sweep/ into a temporary directory
 and re-executes itself with PYTHONPATH pointing there, so every figure measures the same code
@@ -106,9 +118,9 @@ import yaml
 
 # The package is imported by `load_package`, after the re-exec onto the snapshot. The engine's
 # internals (everything but load_space and run_chunk) may be missing or changed: None then.
-impulse_sweep = load_space = run_chunk = params_of = L = engine = None
+impulse_sweep = load_space = run_chunk = pack = L = engine = dynamics = None
 arm_constants = joint_accelerations = link_trig = simulate = simulate_many = None
-accelerations_lanes = None  # the engine's lockstep form, where it has one
+arm_constants_lanes = rigid_coefficients = accelerations_lanes = None  # the lockstep form
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper.yaml"
@@ -157,22 +169,25 @@ def load_package() -> None:
     """Import impulse_sweep (the snapshot) into this module's globals, where the jitted loops
     below find `joint_accelerations` and `link_trig` when they compile. Only `load_space` and
     `run_chunk` are required; the engine internals are None where they do not exist."""
-    global impulse_sweep, load_space, run_chunk, params_of, L, engine
+    global impulse_sweep, load_space, run_chunk, pack, L, engine, dynamics
     global arm_constants, joint_accelerations, link_trig, simulate, simulate_many
-    global accelerations_lanes
+    global arm_constants_lanes, rigid_coefficients, accelerations_lanes
     import impulse_sweep
     from impulse_sweep.api import load_space
     from impulse_sweep.runner import run_chunk
 
-    params_of = _internal("impulse_sweep.cases", "params_of")
+    pack = _internal("impulse_sweep.cases", "pack")
     L = _internal("impulse_sweep.core.layout")
     engine = _internal("impulse_sweep.core.engine")
     dynamics = _internal("impulse_sweep.core.dynamics")
     if dynamics is not None:
-        arm_constants = _internal("impulse_sweep.core.dynamics", "arm_constants")
-        joint_accelerations = _internal("impulse_sweep.core.dynamics", "joint_accelerations")
-        link_trig = _internal("impulse_sweep.core.dynamics", "link_trig")
-        accelerations_lanes = _internal("impulse_sweep.core.dynamics", "accelerations_lanes")
+        d = "impulse_sweep.core.dynamics"
+        arm_constants = _internal(d, "arm_constants")
+        arm_constants_lanes = _internal(d, "arm_constants_lanes")
+        rigid_coefficients = _internal(d, "rigid_coefficients")
+        joint_accelerations = _internal(d, "joint_accelerations")
+        link_trig = _internal(d, "link_trig")
+        accelerations_lanes = _internal(d, "accelerations_lanes")
     if engine is not None:
         simulate = _internal("impulse_sweep.core.engine", "simulate")
         simulate_many = _internal("impulse_sweep.core.engine", "simulate_many")
@@ -248,10 +263,10 @@ def _dynamics_chained(k, s, n):
 
 
 @numba.njit(nogil=True)
-def _lanes(k, X, E, C, out, repeats):
+def _lanes(P, X, E, C, out, repeats):
     acc = 0.0
     for _ in range(repeats):
-        accelerations_lanes(k, X, E, C, out)
+        accelerations_lanes(P, X, E, C, out)
         acc += out[3, 0]
     return acc
 
@@ -278,19 +293,45 @@ def best_of(fn, repeats: int = 5) -> float:
     return min(times)
 
 
-def paper_params() -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Parameter rows of the paper sweep: all 60, and the 20 paper cases with Ts = 5 ms."""
+def lanes_of(blocks, columns):
+    """The cases (lanes) `columns` of parameter blocks, as contiguous (field, case) blocks."""
+    columns = np.asarray(columns, dtype=np.int64)
+    return type(blocks)(*(np.ascontiguousarray(block[:, columns]) for block in blocks))
+
+
+def paper_blocks() -> tuple:
+    """Parameter blocks of the paper sweep: all 60 cases, and the 20 cases with Ts = 5 ms."""
     table = load_space(PAPER).table()
-    params = internal(lambda: params_of(table))
-    if params is None:
+    blocks = internal(lambda: pack(table))
+    if blocks is None:
         return None, None
-    return params, params[table["sampling_time"].to_numpy() == 0.005]
+    fast = np.flatnonzero(table["sampling_time"].to_numpy() == 0.005)
+    return blocks, internal(lambda: lanes_of(blocks, fast))
 
 
-def dynamics_states(row: np.ndarray) -> tuple:
-    """States (q, qd, tau) of the paper case's own trajectory, tiled to 4,096; the arm."""
-    trajectory = np.empty((int(row[L.N_SAMPLES]) + 1, L.N_TRAJECTORY_COLUMNS))
-    simulate(row, np.empty(L.N_METRICS), trajectory)
+def case_of(blocks, i: int) -> dict:
+    """Case i of parameter blocks as tests/naive.py takes it: {block: {field: value}}."""
+    return {
+        name: {field: float(block[f, i]) for f, field in enumerate(fields)}
+        for name, block, fields in zip(blocks._fields, blocks, L.BLOCK_FIELDS, strict=True)
+    }
+
+
+def lane_coefficients(arm_block, width: int) -> np.ndarray:
+    """P (N_COEFFICIENTS, width) of `accelerations_lanes`: lane 0 of arm_block in every lane,
+    built as the engine builds its per-lane plant coefficients."""
+    arms = np.ascontiguousarray(np.repeat(arm_block[:, :1], width, axis=1))
+    K = np.empty((width, dynamics.N_CONSTANTS))
+    arm_constants_lanes(arms, K)
+    P = np.empty((dynamics.N_COEFFICIENTS, width))
+    rigid_coefficients(K, P)
+    return P
+
+
+def dynamics_states(blocks) -> tuple:
+    """States (q, qd, tau) of case 0's own trajectory, tiled to 4,096; its plant's constants."""
+    trajectory = np.empty((int(blocks.sim[L.N_SAMPLES, 0]) + 1, L.N_TRAJECTORY_COLUMNS))
+    simulate(blocks, np.empty(L.N_METRICS), trajectory)
     col = {name: i for i, name in enumerate(L.TRAJECTORY_COLUMNS)}
     samples = trajectory[:-1]  # the last sample has no torque
     pick = np.arange(4096) % len(samples)
@@ -298,13 +339,14 @@ def dynamics_states(row: np.ndarray) -> tuple:
     states[:, 0:3] = samples[pick, col["q1"] : col["q1"] + 3]
     states[:, 3:6] = samples[pick, col["qd1"] : col["qd1"] + 3]
     states[:, 6:9] = samples[pick, col["tau_ff1"] : col["tau_ff1"] + 3]
-    states[:, 10] = -row[L.PAYLOAD_FORCE]  # tip force (0, -W)
-    return states, arm_constants(row)
+    states[:, 10] = -blocks.loads[L.PAYLOAD_FORCE, 0]  # tip force (0, -W)
+    return states, arm_constants(blocks.plant, 0)
 
 
-def bench_dynamics(row: np.ndarray | None) -> dict:
-    """Group 1; a figure is None where the internals it calls are gone or changed."""
-    found = None if row is None else internal(lambda: dynamics_states(row))
+def bench_dynamics(blocks) -> dict:
+    """Group 1 on case 0 of `blocks`; a figure is None where the internals it calls are gone
+    or changed."""
+    found = None if blocks is None else internal(lambda: dynamics_states(blocks))
     states, k = found if found is not None else (None, None)
     repeats = 100
     n = 4096
@@ -326,7 +368,10 @@ def bench_dynamics(row: np.ndarray | None) -> dict:
                 C = np.zeros((3, width))
                 out = np.empty((6, width))
                 reps = calls // width
-                t = internal(lambda: best_of(lambda: _lanes(k, X, E, C, out, reps), 10))  # noqa: B023
+                P = internal(lambda: lane_coefficients(blocks.plant, width))  # noqa: B023
+                t = None
+                if P is not None:
+                    t = internal(lambda: best_of(lambda: _lanes(P, X, E, C, out, reps), 10))  # noqa: B023
                 lanes[width] = None if t is None else t / (reps * width) * 1e9
 
     def ns(t):
@@ -389,44 +434,46 @@ def time_public(space, ids: np.ndarray, calls: int) -> dict:
     }
 
 
-def bench_case(all60: np.ndarray | None, paper: np.ndarray | None) -> dict:
-    """Group 2; a figure is None where the internals it calls are gone or changed."""
+def bench_case(all60, paper) -> dict:
+    """Group 2 on parameter blocks (all 60 paper cases, the 20 with Ts = 5 ms); a figure is
+    None where the internals it calls are gone or changed."""
 
-    def run(rows):
-        metrics = np.empty((len(rows), L.N_METRICS))
-        status = np.empty(len(rows), dtype=np.int64)
-        simulate_many(rows, metrics, status)
+    def run(blocks):
+        n = blocks.sim.shape[1]
+        metrics = np.empty((n, L.N_METRICS))
+        status = np.empty(n, dtype=np.int64)
+        simulate_many(blocks, metrics, status)
         return metrics, status
 
     space = load_space(PAPER)
     ids = paper_case_ids(space)
     first = None if paper is None else internal(lambda: run(paper))
+    n_paper = 0 if first is None else len(first[1])
     if first is not None:
         assert (first[1] == L.STATUS_OK).all(), "a paper case diverged"
     lanes = lanes_of_engine()
-    width = math.lcm(len(paper), lanes) if paper is not None else 0  # 80 cases for 16 lanes
+    width = math.lcm(n_paper, lanes) if first is not None else 0  # 80 cases for 16 lanes
     engine_s = engine60 = single = None
     settle()
     with Background() as bg:
         public = time_public(space, ids, 15)
         if first is not None:
-            block = np.tile(paper, (width // len(paper), 1))
-            engine_s = internal(lambda: best_of(lambda: run(block), 15) / width)
-            engine60 = internal(lambda: best_of(lambda: run(all60), 15) / len(all60))
+            tiled = lanes_of(paper, np.arange(width) % n_paper)
+            engine_s = internal(lambda: best_of(lambda: run(tiled), 15) / width)
+            engine60 = internal(lambda: best_of(lambda: run(all60), 15) / all60.sim.shape[1])
+            one = lanes_of(paper, [0])  # simulate runs case 0, in a block of its copies
             no_trajectory = internal(lambda: np.empty((0, L.N_TRAJECTORY_COLUMNS)))
             single = internal(
-                lambda: best_of(
-                    lambda: simulate(paper[0], np.empty(L.N_METRICS), no_trajectory), 15
-                )
+                lambda: best_of(lambda: simulate(one, np.empty(L.N_METRICS), no_trajectory), 15)
             )
 
     times, worst = [], None
     with Background() as bg_ref:
         if first is not None:
             naive = load_reference()
-            for i in (0, len(paper) - 1):  # K = 0 and K = 1.9
+            for i in (0, n_paper - 1):  # K = 0 and K = 1.9
                 t0 = time.perf_counter()
-                found = internal(lambda: naive.simulate(paper[i]))  # noqa: B023
+                found = internal(lambda: naive.simulate(case_of(paper, i)))  # noqa: B023
                 if found is None:
                     times, worst = [], None
                     break
@@ -435,7 +482,9 @@ def bench_case(all60: np.ndarray | None, paper: np.ndarray | None) -> dict:
                 rel = np.abs(ref - first[0][i]) / np.maximum(np.abs(ref), 1e-300)
                 worst = max(worst or 0.0, float(np.max(rel)))
     reference = float(np.mean(times)) if times else None
-    steps = internal(lambda: int(paper[0, L.N_SAMPLES] * paper[0, L.N_SUB]))
+    steps = None
+    if first is not None:
+        steps = internal(lambda: int(paper.sim[L.N_SAMPLES, 0] * paper.sim[L.N_SUB, 0]))
 
     def ms(t):
         return None if t is None else t * 1e3
@@ -1099,8 +1148,8 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     try:
-        all60, paper = paper_params()
-        results["dynamics"] = bench_dynamics(None if paper is None else paper[0])
+        all60, paper = paper_blocks()
+        results["dynamics"] = bench_dynamics(paper)
         print_dynamics(results["dynamics"])
         results["case"] = bench_case(all60, paper)
         print_case(results["case"])
