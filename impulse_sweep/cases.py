@@ -273,8 +273,9 @@ def resolve(table: pd.DataFrame) -> pd.DataFrame:
         table[f"C{j}"] = C.fillna(K * inertia).fillna(0.0)
         table[f"K{j}"] = K.fillna(table[f"C{j}"] / inertia)
     table["payload_known"] = table["payload_known"].astype(bool)
-    for col in ("profile", "elbow", "impulse_mode"):
-        table[col] = table[col].astype(str)
+    for param in params.PARAMS:
+        if isinstance(param.kind, type):  # choices as plain strings
+            table[param.columns[0]] = table[param.columns[0]].astype(str)
     return table
 
 
@@ -292,6 +293,12 @@ KERNEL_CODES = {
     "trajectory.profile": {"quintic": layout.PROFILE_QUINTIC, "cubic": layout.PROFILE_CUBIC},
     "trajectory.elbow": {"up": 1.0, "down": -1.0},
     "controller.impulse_mode": {"instant": layout.IMPULSE_INSTANT, "hold": layout.IMPULSE_HOLD},
+    "controller.law": {
+        "impulse": layout.LAW_IMPULSE,
+        "feedforward": layout.LAW_FEEDFORWARD,
+        "pid": layout.LAW_PID,
+        "computed_torque": layout.LAW_COMPUTED_TORQUE,
+    },
 }
 # Registry blocks that feed more than one kernel block: the arm is today both the
 # controller's model and the plant.
@@ -324,7 +331,6 @@ def pack(table: pd.DataFrame) -> layout.Blocks:
     loads[index["loads"]["disturbance_step"]] = np.ceil(
         table["disturbance_time"].to_numpy(float) / substep - 1e-9
     )
-    arrays["law"][index["law"]["law"]] = layout.LAW_IMPULSE
     return layout.Blocks(**arrays)
 
 
@@ -347,6 +353,12 @@ def check_table(table: pd.DataFrame, space: CaseSpace, blocks: layout.Blocks) ->
             fail(over, f"arm.centroid{j}", "must lie on its link (0 <= centroid <= length)")
         if table[f"given_both{j}"].any():
             fail(table[f"given_both{j}"], f"damping.K{j}", "K and C are both given for this joint")
+    for param in params.PARAMS:  # a law's gains must be given where that law runs
+        for law in param.required_by:
+            for column in param.columns:
+                missing = (table["law"] == law).to_numpy() & table[column].isna().to_numpy()
+                if missing.any():
+                    fail(missing, param.path, f"required by controller.law = {law}; give it")
     short = table["t_end"] < table["duration"] * (1 - 1e-9)
     if short.any():
         fail(short, "simulation.t_end", "must be at least trajectory.duration")

@@ -33,6 +33,15 @@ class Elbow(StrEnum):
     down = "down"
 
 
+class Law(StrEnum):
+    """The feedback law beside the feedforward (docs/controllers.md)."""
+
+    impulse = "impulse"  # eq. 20: J = I_r (e_dot + lambda e), the paper's law
+    feedforward = "feedforward"  # the feedforward alone (eq. 16)
+    pid = "pid"  # tau_ff + kp e + kd e_dot + ki sum(e Ts)
+    computed_torque = "computed_torque"  # M (qdd_d + 2 zeta omega e_dot + omega^2 e) + h + g
+
+
 class ImpulseMode(StrEnum):
     """How the correction impulse of eq. 20 acts: a rate jump, or a torque held over Ts."""
 
@@ -62,6 +71,7 @@ class Param:
     optional : the whole leaf may be null (null = the derived default).
     required : no default at all (must be written).
     recorded : written to cases.parquet beside the swept columns even when not swept.
+    required_by : the values of controller.law that need this leaf set (a gain of that law).
     """
 
     path: str
@@ -83,6 +93,7 @@ class Param:
     optional: bool = False
     required: bool = False
     recorded: bool = False
+    required_by: tuple[str, ...] = ()
 
     @property
     def section(self) -> str:
@@ -150,7 +161,9 @@ PARAMS: tuple[Param, ...] = (
     Param("simulation.max_step", ("max_step",), "s",
           "largest RK4 substep; substeps per Ts = ceil(Ts / max_step - 1e-9)", default=0.001,
           low=0, low_open=True, typical=(1e-6, 0.5)),
-    # The controller (eqs. 16, 20-22).
+    # The controller (eqs. 16, 20-22) and the laws it is compared with.
+    Param("controller.law", ("law",), "", "the feedback law beside the feedforward",
+          default="impulse", kind=Law, block="law", fields=("law",), recorded=True),
     Param("controller.rotor_inertia", _vec("rotor_inertia"), "kg m^2",
           "I of eq. 20, the inertia that scales the correction impulse",
           derived="the arm's link inertias", default_from="arm.inertia", low=0,
@@ -163,6 +176,23 @@ PARAMS: tuple[Param, ...] = (
           "instant: a rate jump M^-1 J; hold: the torque J / Ts over the interval",
           default="instant", kind=ImpulseMode, block="law", fields=("impulse_mode",),
           recorded=True),
+    Param("controller.kp", _vec("kp"), "N m/rad", "pid: proportional gain (required by pid)",
+          derived="none (required by pid)", low=0, typical=(0, 1e6), block="law",
+          fields=_vec("kp"), broadcast=True, optional=True, recorded=True, required_by=("pid",)),
+    Param("controller.kd", _vec("kd"), "N m s/rad", "pid: derivative gain (required by pid)",
+          derived="none (required by pid)", low=0, typical=(0, 1e5), block="law",
+          fields=_vec("kd"), broadcast=True, optional=True, recorded=True, required_by=("pid",)),
+    Param("controller.ki", _vec("ki"), "N m/(rad s)", "pid: integral gain",
+          default=[0.0, 0.0, 0.0], low=0, typical=(0, 1e7), block="law", fields=_vec("ki"),
+          broadcast=True, recorded=True),
+    Param("controller.omega", _vec("omega"), "1/s",
+          "computed_torque: natural frequency of the error dynamics (required by it)",
+          derived="none (required by computed_torque)", low=0, typical=(0, 1e4), block="law",
+          fields=_vec("omega"), broadcast=True, optional=True, recorded=True,
+          required_by=("computed_torque",)),
+    Param("controller.zeta", _vec("zeta"), "", "computed_torque: damping ratio",
+          default=[1.0, 1.0, 1.0], low=0, typical=(0, 100), block="law", fields=_vec("zeta"),
+          broadcast=True, recorded=True),
     # Joint damping (Section 3): K_i = C_i / I_i.
     Param("damping.K", _vec("K"), "1/s", "K_i = C_i / I_i (null where C_i is given)",
           derived="C_i / I_i, or 0", low=0, typical=(0, 1e3), broadcast=True, nullable=True,
@@ -197,7 +227,6 @@ SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(p.section for p in PARAMS))
 DERIVED_FIELDS = {
     "sim": ("n_samples", "n_sub"),
     "loads": ("disturbance_step",),
-    "law": ("law",),
 }
 
 

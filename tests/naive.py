@@ -256,6 +256,35 @@ def feedforward(case, q_d, qd_d, qdd_d):
     return tau
 
 
+def torque_law(case, q, qd, q_d, qd_d, qdd_d, tau_ff, error_sum):
+    """The torque a torque law holds over the interval (docs/controllers.md).
+
+    feedforward: tau_ff; pid: tau_ff + kp e + kd e_dot + ki error_sum; computed torque, with
+    the model: M(q) (qdd_d + 2 zeta omega e_dot + omega^2 e) + h(q, qd) + g(q) + C qd, minus
+    J^T [0, -W, 0] where the payload is known.
+    """
+    law, loads = case["law"], case["loads"]
+    e, e_dot = q_d - q, qd_d - qd
+    if law["law"] == L.LAW_FEEDFORWARD:
+        return tau_ff
+    if law["law"] == L.LAW_PID:
+        return tau_ff + (
+            _vec(law, "kp") * e + _vec(law, "kd") * e_dot + _vec(law, "ki") * error_sum
+        )
+    if law["law"] == L.LAW_COMPUTED_TORQUE:
+        arm = arm_of(case, "model")
+        omega, zeta = _vec(law, "omega"), _vec(law, "zeta")
+        ref = qdd_d + 2 * zeta * omega * e_dot + omega**2 * e
+        tau = (
+            mass_matrix(q, arm) @ ref + bias_torques(q, qd, arm) + gravity_torques(q, arm)
+            + _vec(loads, "C") * qd
+        )  # fmt: skip
+        if loads["payload_known"] == 1.0:
+            tau = tau - jacobian(q, arm).T @ np.array([0.0, -loads["payload_force"], 0.0])
+        return tau
+    raise ValueError(f"unknown law {law['law']}")
+
+
 def simulate(case):
     """Run one case: (metrics (N_METRICS,), status, trajectory (N + 1, N_TRAJECTORY_COLUMNS))."""
     plant, sim, law = arm_of(case, "plant"), case["sim"], case["law"]
@@ -267,6 +296,7 @@ def simulate(case):
     traj = np.full((N + 1, L.N_TRAJECTORY_COLUMNS), np.nan)
 
     _, q, qd, _ = desired_state(case, 0.0)
+    error_sum = np.zeros(3)
     err = np.zeros((N + 1, 3))
     corr, ff = np.zeros(3), np.zeros(3)
     with np.errstate(all="ignore"):
@@ -285,13 +315,20 @@ def simulate(case):
             if k == N:
                 break
             tau_ff = feedforward(case, q_d, qd_d, qdd_d)
-            imp = Ir * ((qd_d - qd) + lam * (q_d - q))
+            if law["law"] == L.LAW_IMPULSE:
+                imp = Ir * ((qd_d - qd) + lam * (q_d - q))
+            else:  # a torque law, held over the interval; its effort is (tau - tau_ff) Ts
+                error_sum = error_sum + (q_d - q) * Ts
+                tau = torque_law(case, q, qd, q_d, qd_d, qdd_d, tau_ff, error_sum)
+                imp = (tau - tau_ff) * Ts
             traj[k, col["tau_ff1"] : col["tau_ff1"] + 3] = tau_ff
             traj[k, col["impulse1"] : col["impulse1"] + 3] = imp
             corr += np.abs(imp)
             ff += np.abs(tau_ff) * Ts
             try:
-                if hold:
+                if law["law"] != L.LAW_IMPULSE:
+                    pass  # tau set by the torque law
+                elif hold:
                     tau = tau_ff + imp / Ts
                 else:
                     tau = tau_ff
@@ -354,6 +391,12 @@ def make_case(
     rotor_inertia=None,
     position_gain=0.0,
     impulse_mode=L.IMPULSE_INSTANT,
+    law=L.LAW_IMPULSE,
+    kp=(0.0, 0.0, 0.0),
+    kd=(0.0, 0.0, 0.0),
+    ki=(0.0, 0.0, 0.0),
+    omega=(0.0, 0.0, 0.0),
+    zeta=(1.0, 1.0, 1.0),
     damping=(0.0, 0.0, 0.0),
     payload_force=20.0,
     payload_known=False,
@@ -383,8 +426,10 @@ def make_case(
         "model": _arm_fields(arm),
         "plant": _arm_fields(arm if plant is None else plant),
         "law": {
-            "law": L.LAW_IMPULSE, "impulse_mode": impulse_mode,
+            "law": law, "impulse_mode": impulse_mode,
             **vec("rotor_inertia", rotor_inertia), "position_gain": position_gain,
+            **vec("kp", kp), **vec("kd", kd), **vec("ki", ki),
+            **vec("omega", omega), **vec("zeta", zeta),
         },
         "loads": {
             **vec("C", damping), "payload_force": payload_force,

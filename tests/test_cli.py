@@ -534,3 +534,44 @@ def test_every_command_has_help_ending_in_one_example_of_itself():
         for token in example:  # the example uses only options the command has
             if token.startswith("-"):
                 assert token in text.split("Example: ")[0], f"{name}: {token}"
+
+
+@pytest.mark.parametrize(
+    "changes, field, rule",
+    [
+        ({"controller.law": "pid", "controller.kp": 100.0}, "controller.kd", "required by"),
+        ({"controller.law": "pid", "controller.kd": 10.0}, "controller.kp", "required by"),
+        ({"controller.law": "computed_torque"}, "controller.omega", "required by"),
+        ({"controller.law": "pid", "controller.kp": -1.0, "controller.kd": 1.0},
+         "controller.kp1", "greater than or equal to 0"),
+        ({"controller.law": "computed_torque", "controller.omega": [1.0, ".inf", 1.0]},
+         "controller.omega2", "finite"),
+        ({"controller.zeta": -0.5}, "controller.zeta1", "greater than or equal to 0"),
+        ({"controller.law": "lqr"}, "controller.law", "computed_torque"),
+    ],
+)
+def test_bad_or_missing_gains_exit_2_naming_the_field(tmp_path, changes, field, rule):
+    config = tmp_path / "c.yaml"
+    config.write_text(edited(changes).replace("'.inf'", ".inf"))
+    result = invoke("validate", str(config))
+    assert result.exit_code == 2
+    assert field in result.stderr and rule in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_a_law_s_unused_gains_are_allowed_and_recorded(tmp_path):
+    # A sweep switches laws; the gains of the other laws stay and land in the rows.
+    config = tmp_path / "c.yaml"
+    config.write_text(edited({
+        "name": "laws", "controller.kp": 100.0, "controller.kd": 10.0, "controller.omega": 20.0,
+        "trajectory.duration": 0.2, "simulation": {"sampling_time": 0.01},
+        "sweep": {"grid": {"controller.law": ["impulse", "feedforward", "pid", "computed_torque"]}},
+    }))  # fmt: skip
+    out = tmp_path / "out"
+    assert invoke("run", str(config), "--out", str(out), "-q").exit_code == 0
+    rows = pd.read_parquet(out / "cases.parquet")
+    assert rows["law"].tolist() == ["impulse", "feedforward", "pid", "computed_torque"]
+    assert (rows["kp1"] == 100.0).all() and (rows["omega3"] == 20.0).all()
+    assert (rows["zeta2"] == 1.0).all() and (rows["ki1"] == 0.0).all()
+    assert rows.loc[rows["law"] == "feedforward", "correction_impulse"].item() == 0.0
+    assert (rows.loc[rows["law"] != "feedforward", "correction_impulse"] > 0).all()

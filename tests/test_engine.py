@@ -687,3 +687,70 @@ def test_short_cases_in_one_block_equal_each_alone():
     for i, c in enumerate(cases):
         alone, alone_status, _ = run(c, record=False)
         assert alone_status == status[i] and np.array_equal(alone, metrics[i], equal_nan=True)
+
+
+# ---------------------------------------------------------------- the other laws
+
+OTHER_PLANT = naive._arm_fields(
+    naive.Arm(naive.YANG3R.length, (0.27, 0.2, 0.09), (4.8, 3.5, 3.6), (1.05, 0.65, 0.12), 9.81)
+)
+LAW_CASES = {
+    "feedforward": case(duration=0.5, law=L.LAW_FEEDFORWARD, damping=(0.4, 0.2, 0.1)),
+    "pid_ki_known_damped_disturbed_plant": case(
+        duration=0.5, sampling_time=0.01, law=L.LAW_PID, kp=(300.0, 200.0, 50.0),
+        kd=(30.0, 20.0, 3.0), ki=(50.0, 40.0, 5.0), payload_known=True,
+        damping=(0.5, 0.3, 0.1), disturbance_time=0.23, disturbance_torque=(2.0, -1.0, 0.5),
+    ) | {"plant": OTHER_PLANT},
+    "pid_unknown_payload_ts02": case(
+        duration=0.4, sampling_time=0.02, max_step=0.005, law=L.LAW_PID,
+        kp=(400.0, 300.0, 60.0), kd=(20.0, 15.0, 2.0),
+    ),
+    "computed_torque_zeta_known_damped_plant": case(
+        duration=0.5, law=L.LAW_COMPUTED_TORQUE, omega=(20.0, 25.0, 30.0),
+        zeta=(0.7, 1.0, 1.3), payload_known=True, damping=(0.5, 0.3, 0.1),
+        disturbance_time=0.2, disturbance_force=(5.0, -8.0),
+    ) | {"plant": OTHER_PLANT},
+    "computed_torque_unknown_payload_cubic_down": case(
+        duration=0.4, sampling_time=0.01, profile=L.PROFILE_CUBIC, elbow=-1.0,
+        law=L.LAW_COMPUTED_TORQUE, omega=(15.0, 15.0, 15.0),
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", list(LAW_CASES))
+def test_each_law_matches_the_reference(name):
+    metrics, status, trajectory = run(LAW_CASES[name])
+    ref_metrics, ref_status, ref_trajectory = naive.simulate(LAW_CASES[name])
+    assert status == ref_status == L.STATUS_OK
+    assert_allclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)
+    assert_trajectories_match(trajectory, ref_trajectory)
+    if "feedforward" in name:  # no feedback: no effort at all
+        assert metrics[L.CORRECTION_IMPULSE + 3] == 0.0
+        assert np.all(trajectory[:-1, L.TR_IMPULSE : L.TR_IMPULSE + 3] == 0.0)
+
+
+def test_held_impulse_is_exactly_a_pd_law():
+    # J_k / Ts held over the interval = kd e_dot + kp e with kd = I_r / Ts, kp = lambda I_r / Ts.
+    rotor, lam, ts = np.array([0.8, 0.5, 0.08]), 6.0, 0.01
+    common = dict(duration=0.5, sampling_time=ts, damping=(0.3, 0.2, 0.1), disturbance_time=0.2,
+                  disturbance_torque=(1.0, 1.0, 0.2))  # fmt: skip
+    held = case(impulse_mode=L.IMPULSE_HOLD, rotor_inertia=rotor, position_gain=lam, **common)
+    pd_law = case(law=L.LAW_PID, kd=rotor / ts, kp=lam * rotor / ts, **common)
+    (m_held, s_held, t_held), (m_pd, s_pd, t_pd) = run(held), run(pd_law)
+    assert s_held == s_pd == L.STATUS_OK
+    # The same law in two roundings: kp e + kd e_dot vs I_r (e_dot + lambda e).
+    assert_allclose(m_pd, m_held, rtol=1e-10, atol=1e-13)
+    assert_trajectories_match(t_pd, t_held)
+
+
+def test_a_block_mixing_every_law_equals_each_case_alone():
+    gains = dict(kp=(300.0, 200.0, 50.0), kd=(30.0, 20.0, 3.0), omega=(20.0, 20.0, 20.0))
+    laws = [L.LAW_IMPULSE, L.LAW_FEEDFORWARD, L.LAW_PID, L.LAW_COMPUTED_TORQUE]
+    cases = [case(duration=0.3, law=law, payload_force=w, **gains)
+             for law in laws for w in (0.0, 20.0)]  # fmt: skip
+    b = naive.blocks_of(cases)
+    assert len({(n, m) for n, m in zip(b.sim[L.N_SAMPLES], b.sim[L.N_SUB], strict=True)}) == 1
+    metrics, status = run_many(cases)  # one lockstep block of all four laws
+    for i, c in enumerate(cases):
+        alone, alone_status, _ = run(c, record=False)
+        assert alone_status == status[i] and np.array_equal(alone, metrics[i], equal_nan=True)

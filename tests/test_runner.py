@@ -173,10 +173,11 @@ def test_parquet_schema(mixed):
         "sampling_time",
         "payload_force",
         "position_gain",
+        *(f"{gain}{j}" for gain in ("kp", "kd", "ki", "omega", "zeta") for j in (1, 2, 3)),
         *METRICS,
         "wall_time_s",
     ]
-    strings = ["case_key", "impulse_mode", "status", "message"]
+    strings = ["case_key", "law", "impulse_mode", "status", "message"]
     expected = {"case_id": "int64", "payload_known": "bool"}
     expected |= {c: "double" for c in floats} | {c: "string" for c in strings}
     types = {f.name: f.type for f in schema}

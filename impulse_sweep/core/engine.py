@@ -25,7 +25,7 @@ from .dynamics import (
 )
 from .jit import jit, jit_inline
 from .kinematics import desired_state, tip_pose
-from .laws import feedforward, impulse_law
+from .laws import computed_torque_law, feedforward, impulse_law, pid_law
 from .layout import (
     CONTROL_STATE,
     CORRECTION_IMPULSE,
@@ -43,6 +43,10 @@ from .layout import (
     IMPULSE_HOLD,
     IMPULSE_MODE,
     IMPULSE_RATIO,
+    LAW,
+    LAW_COMPUTED_TORQUE,
+    LAW_IMPULSE,
+    LAW_PID,
     LENGTH,
     N_DESIRED,
     N_SAMPLES,
@@ -152,6 +156,9 @@ def simulate_lanes(b, w, metrics, status, trajectory):
         desired_state(b.task, b.model, i, 0.0, w.desired[i])
         for j in range(RIGID_STATE):
             S[j, i] = w.desired[i, DESIRED_Q + j]
+    for j in range(w.control.shape[0]):  # held torque and PID error sums start at 0
+        for i in range(n):
+            w.control[j, i] = 0.0
     metrics[:] = 0.0
     status[:] = STATUS_OK
 
@@ -171,9 +178,12 @@ def simulate_lanes(b, w, metrics, status, trajectory):
         for i in range(n):
             d = w.desired[i]
             ff1, ff2, ff3 = feedforward(w.model_k[i], b.loads, i, d)
-            j1, j2, j3 = impulse_law(b.law, i, d, S)
+            if b.law[LAW, i] == LAW_IMPULSE:
+                j1, j2, j3 = impulse_law(b.law, i, d, S)
+                _apply(b.law, i, w.plant_k[i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
+            else:
+                j1, j2, j3 = _torque_law(b, w, i, d, ff1, ff2, ff3, ts[i])
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
-            _apply(b.law, i, w.plant_k[i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
             if record and i == 0:
                 row = trajectory[step]
                 row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
@@ -245,6 +255,22 @@ def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
         S[4, i] += dw2
         S[5, i] += dw3
         control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
+
+
+@jit_inline
+def _torque_law(b, w, i, d, ff1, ff2, ff3, ts):
+    """Hold lane i's torque law's command; return its feedback effort (tau - tau_ff) Ts."""
+    law, S, control, T = b.law, w.state, w.control, HELD_TORQUE
+    if law[LAW, i] == LAW_PID:
+        fb1, fb2, fb3 = pid_law(law, i, d, S, control, ts)
+        t1, t2, t3 = ff1 + fb1, ff2 + fb2, ff3 + fb3
+    elif law[LAW, i] == LAW_COMPUTED_TORQUE:
+        t1, t2, t3 = computed_torque_law(w.model_k[i], law, b.loads, i, d, S)
+        fb1, fb2, fb3 = t1 - ff1, t2 - ff2, t3 - ff3
+    else:  # LAW_FEEDFORWARD
+        t1, t2, t3, fb1, fb2, fb3 = ff1, ff2, ff3, 0.0, 0.0, 0.0
+    control[T, i], control[T + 1, i], control[T + 2, i] = t1, t2, t3
+    return fb1 * ts, fb2 * ts, fb3 * ts
 
 
 @jit_inline

@@ -1,9 +1,11 @@
 """The controller at a sampling instant: the feedforward and the feedback laws.
 
-Every law reads the desired state d (12,) and the measured state of its lane at t_k and
-returns its feedback effort as an impulse per joint (N m s): what the paper's contours sum.
-The engine applies it (`engine.apply_control`) according to the law's mode. One function per
-law, chosen per lane by the law block's id, so a new law is a new function here.
+Every law reads the desired state d (12,) and the measured state S[:, i] of its lane at t_k.
+The impulse law (eq. 20) returns its correction impulse J_k (N m s), which the engine applies
+as a rate jump or holds as J_k / Ts; the torque laws return the torque held over
+[t_k, t_k+1) (zero-order hold, like eq. 16), and their feedback effort is
+(tau_k - tau_ff,k) Ts, so every law's effort sums on the paper's scale of impulse. One
+function per law, chosen per lane by the law block's id (layout.LAW_*).
 """
 
 from .dynamics import inverse_dynamics
@@ -13,10 +15,16 @@ from .layout import (
     DESIRED_Q,
     DESIRED_QD,
     DESIRED_QDD,
+    ERROR_SUM,
+    KD,
+    KI,
+    KP,
+    OMEGA,
     PAYLOAD_FORCE,
     PAYLOAD_KNOWN,
     POSITION_GAIN,
     ROTOR_INERTIA,
+    ZETA,
 )
 
 
@@ -48,3 +56,53 @@ def impulse_law(law, i, d, S):
     j2 = law[ROTOR_INERTIA + 1, i] * ((d[qd + 1] - S[4, i]) + lam * (d[q + 1] - S[1, i]))
     j3 = law[ROTOR_INERTIA + 2, i] * ((d[qd + 2] - S[5, i]) + lam * (d[q + 2] - S[2, i]))
     return j1, j2, j3
+
+
+@jit_inline
+def _pid_joint(law, i, j, d, S, control, ts):
+    e = d[DESIRED_Q + j] - S[j, i]
+    control[ERROR_SUM + j, i] += e * ts
+    e_dot = d[DESIRED_QD + j] - S[3 + j, i]
+    return law[KP + j, i] * e + law[KD + j, i] * e_dot + law[KI + j, i] * control[ERROR_SUM + j, i]
+
+
+@jit_inline
+def pid_law(law, i, d, S, control, ts):
+    """Feedback torque kp e + kd e_dot + ki s_k of lane i, s_k = sum_m<=k e_m Ts.
+
+    The running sum lives in the controller's memory (control[ERROR_SUM:, i]) and includes
+    this sample's error.
+    """
+    return (
+        _pid_joint(law, i, 0, d, S, control, ts),
+        _pid_joint(law, i, 1, d, S, control, ts),
+        _pid_joint(law, i, 2, d, S, control, ts),
+    )
+
+
+@jit_inline
+def _reference_acceleration(law, i, j, d, S):
+    w, z = law[OMEGA + j, i], law[ZETA + j, i]
+    e, e_dot = d[DESIRED_Q + j] - S[j, i], d[DESIRED_QD + j] - S[3 + j, i]
+    return d[DESIRED_QDD + j] + 2.0 * z * w * e_dot + w * w * e
+
+
+@jit_inline
+def computed_torque_law(k, law, loads, i, d, S):
+    """tau = M(q) (qdd_d + 2 zeta omega e_dot + omega^2 e) + h(q, qd) + g(q) + C qd.
+
+    With the controller's model k at the measured state, minus J^T times the payload where it
+    is known (the feedforward's rule).
+    """
+    a1 = _reference_acceleration(law, i, 0, d, S)
+    a2 = _reference_acceleration(law, i, 1, d, S)
+    a3 = _reference_acceleration(law, i, 2, d, S)
+    ff_fy = -loads[PAYLOAD_FORCE, i] if loads[PAYLOAD_KNOWN, i] == 1.0 else 0.0
+    t1, t2, t3 = inverse_dynamics(
+        k, S[0, i], S[1, i], S[2, i], S[3, i], S[4, i], S[5, i], a1, a2, a3, 0.0, ff_fy
+    )
+    return (
+        t1 + loads[DAMPING, i] * S[3, i],
+        t2 + loads[DAMPING + 1, i] * S[4, i],
+        t3 + loads[DAMPING + 2, i] * S[5, i],
+    )

@@ -28,8 +28,11 @@ TASK_FIELDS = (
 )  # fmt: skip
 # An arm (Table 1): the controller's model and the plant (the arm that moves) each have one.
 ARM_FIELDS = (*_vec("length"), *_vec("centroid"), *_vec("mass"), *_vec("inertia"), "gravity")
-# The control law (eqs. 16, 20-22): an id and its gains.
-LAW_FIELDS = ("law", "impulse_mode", *_vec("rotor_inertia"), "position_gain")
+# The control law (eqs. 16, 20-22, and the laws it is compared with): an id and its gains.
+LAW_FIELDS = (
+    "law", "impulse_mode", *_vec("rotor_inertia"), "position_gain",
+    *_vec("kp"), *_vec("kd"), *_vec("ki"), *_vec("omega"), *_vec("zeta"),
+)  # fmt: skip
 # What acts on the plant besides the drive: damping, payload and the step disturbance.
 LOADS_FIELDS = (
     *_vec("C"), "payload_force", "payload_known", "disturbance_step",
@@ -51,6 +54,7 @@ GRAVITY = _A["gravity"]  # g (m/s^2), along -y
 _L = _indices(LAW_FIELDS)
 LAW, IMPULSE_MODE = _L["law"], _L["impulse_mode"]  # LAW_*; IMPULSE_*
 ROTOR_INERTIA, POSITION_GAIN = _L["rotor_inertia1"], _L["position_gain"]
+KP, KD, KI, OMEGA, ZETA = _L["kp1"], _L["kd1"], _L["ki1"], _L["omega1"], _L["zeta1"]
 _E = _indices(LOADS_FIELDS)
 DAMPING, PAYLOAD_FORCE, PAYLOAD_KNOWN = _E["C1"], _E["payload_force"], _E["payload_known"]
 DISTURBANCE_STEP = _E["disturbance_step"]  # first global RK4 substep the disturbance acts in
@@ -63,12 +67,17 @@ PROFILE_CUBIC = 1.0
 IMPULSE_INSTANT = 0.0
 IMPULSE_HOLD = 1.0
 LAW_IMPULSE = 0.0  # eq. 20: J = I_r (e_dot + lambda e)
+LAW_FEEDFORWARD = 1.0  # tau = tau_ff
+LAW_PID = 2.0  # tau = tau_ff + kp e + kd e_dot + ki sum(e Ts)
+LAW_COMPUTED_TORQUE = 3.0  # tau = M(q) (qdd_d + 2 zeta omega e_dot + omega^2 e) + h + g + C qd
 
 # The plant's continuous state per lane: q1..3, qd1..3 (the rigid arm).
 RIGID_STATE = 6
-# The controller's memory per lane: the torque held over the sampling interval.
+# The controller's memory per lane: the torque held over the sampling interval, and the
+# PID law's running sum of e Ts.
 HELD_TORQUE = 0
-CONTROL_STATE = 3
+ERROR_SUM = 3
+CONTROL_STATE = 6
 
 METRIC_NAMES = (
     "peak_err_x", "peak_err_y", "peak_err_phi",
