@@ -300,8 +300,8 @@ KERNEL_CODES = {
         "computed_torque": layout.LAW_COMPUTED_TORQUE,
     },
 }
-# Registry blocks that feed more than one kernel block: the arm is today both the
-# controller's model and the plant.
+# Registry blocks that feed more than one kernel block: the arm's lengths and gravity are the
+# model's and the plant's.
 _TARGETS = {"arm": ("model", "plant")}
 
 
@@ -331,7 +331,36 @@ def pack(table: pd.DataFrame) -> layout.Blocks:
     loads[index["loads"]["disturbance_step"]] = np.ceil(
         table["disturbance_time"].to_numpy(float) / substep - 1e-9
     )
+    _payload_as_mass(table, arrays, index)
     return layout.Blocks(**arrays)
+
+
+def _payload_as_mass(table: pd.DataFrame, arrays: dict, index: dict) -> None:
+    """payload.model = mass: a point mass W / g at the tip of link 3 joins that link.
+
+    It joins the plant's link 3, and the model's where the payload is known, instead of the
+    tip force and its compensation: m3' = m3 + m_p, r3' = (m3 r3 + m_p l3) / m3',
+    I3' = I3 + m3 (r3 - r3')^2 + m_p (l3 - r3')^2 (parallel axes). C and the default rotor
+    inertia were resolved from the link inertias before, as for a force.
+    """
+    as_mass = (table["payload_model"] == "mass").to_numpy()
+    if not as_mass.any():
+        return
+    with np.errstate(divide="ignore", invalid="ignore"):  # g = 0 is refused by check_table
+        m_p = table["payload_force"].to_numpy(float) / table["gravity"].to_numpy(float)
+    known = table["payload_known"].to_numpy(bool)
+    for block, where in (("plant", as_mass), ("model", as_mass & known)):
+        a, f = arrays[block], index[block]
+        m3, r3, l3 = a[f["mass3"]], a[f["centroid3"]], a[f["length3"]]
+        inertia3 = a[f["inertia3"]]
+        mass = m3 + m_p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            centroid = (m3 * r3 + m_p * l3) / mass
+        inertia = inertia3 + m3 * (r3 - centroid) ** 2 + m_p * (l3 - centroid) ** 2
+        for field, value in (("mass3", mass), ("centroid3", centroid), ("inertia3", inertia)):
+            a[f[field]] = np.where(where, value, a[f[field]])
+    loads = arrays["loads"]
+    loads[index["loads"]["payload_force"]] = np.where(as_mass, 0.0, table["payload_force"])
 
 
 def case_keys(blocks: layout.Blocks) -> list[str]:
@@ -348,11 +377,19 @@ def check_table(table: pd.DataFrame, space: CaseSpace, blocks: layout.Blocks) ->
         raise ConfigError(f"{space.source}: {field}: {rule}{_which(table, space, first)}")
 
     for j in (1, 2, 3):
-        over = table[f"centroid{j}"] > table[f"length{j}"]
-        if over.any():
-            fail(over, f"arm.centroid{j}", "must lie on its link (0 <= centroid <= length)")
+        for section, column in (("arm", f"centroid{j}"), ("plant", f"plant_centroid{j}")):
+            over = table[column] > table[f"length{j}"]
+            if over.any():
+                fail(over, f"{section}.centroid{j}", "must lie on its link (0 <= r <= length)")
         if table[f"given_both{j}"].any():
             fail(table[f"given_both{j}"], f"damping.K{j}", "K and C are both given for this joint")
+    as_mass = table["payload_model"] == "mass"
+    if (as_mass & (table["gravity"] <= 0)).any():
+        fail(as_mass & (table["gravity"] <= 0), "payload.model",
+             "mass needs arm.gravity > 0 (the mass is W / g)")  # fmt: skip
+    if (as_mass & (table["payload_force"] < 0)).any():
+        fail(as_mass & (table["payload_force"] < 0), "payload.force",
+             "must be >= 0 with payload.model = mass (a weight)")  # fmt: skip
     for param in params.PARAMS:  # a law's gains must be given where that law runs
         for law in param.required_by:
             for column in param.columns:

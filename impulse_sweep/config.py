@@ -102,12 +102,12 @@ class _DampingChecks(Section):
 
 ArmSpec = _section("arm", _ArmChecks)
 ArmSpec.__name__ = ArmSpec.__qualname__ = "ArmSpec"
-Trajectory = _section("trajectory")
-Simulation = _section("simulation")
-Controller = _section("controller")
-Damping = _section("damping", _DampingChecks)
-Payload = _section("payload")
-Disturbance = _section("disturbance")
+_CHECKS = {"damping": _DampingChecks}
+# Every section but the arm (a preset or an ArmSpec), its schema from the registry.
+SECTION_MODELS = {
+    name: _section(name, _CHECKS.get(name, Section)) for name in params.SECTIONS if name != "arm"
+}
+Trajectory = SECTION_MODELS["trajectory"]
 
 
 class Range(Section):
@@ -130,19 +130,14 @@ class Sweep(Section):
     zip: dict[str, AxisSpec] = {}
 
 
-class Config(Section):
+class _Config(Section):
+    """A config: name, arm, the registry's sections (see `Config`) and the sweep."""
+
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
     arm: str | ArmSpec = "yang3r"
-    trajectory: Trajectory
-    simulation: Simulation = Field(default_factory=Simulation)
-    controller: Controller = Field(default_factory=Controller)
-    damping: Damping = Field(default_factory=Damping)
-    payload: Payload = Field(default_factory=Payload)
-    disturbance: Disturbance = Field(default_factory=Disturbance)
-    sweep: Sweep = Sweep()
 
     @model_validator(mode="after")
-    def _checks(self) -> Config:
+    def _checks(self) -> _Config:
         if ".." in self.name or self.name == ".":
             raise ValueError("name must not be '.' or contain '..'")
         if isinstance(self.arm, str) and self.arm not in PRESETS:
@@ -161,6 +156,18 @@ class Config(Section):
             inertia=list(preset.inertia),
             gravity=preset.gravity,
         )
+
+
+Config = create_model(
+    "Config",
+    __base__=_Config,
+    **{
+        name: (model, ...) if name == "trajectory" else (model, Field(default_factory=model))
+        for name, model in SECTION_MODELS.items()
+    },
+    sweep=(Sweep, Field(default_factory=Sweep)),
+)
+Config.__doc__ = "A validated config: every section's leaves are the registry's (params.py)."
 
 
 # Every leaf of the schema a sweep axis or `--set` may name, with its number of components.

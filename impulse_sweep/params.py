@@ -42,6 +42,13 @@ class Law(StrEnum):
     computed_torque = "computed_torque"  # M (qdd_d + 2 zeta omega e_dot + omega^2 e) + h + g
 
 
+class PayloadModel(StrEnum):
+    """The payload as a tip force only, or as a point mass W / g at the tip of link 3."""
+
+    force = "force"
+    mass = "mass"
+
+
 class ImpulseMode(StrEnum):
     """How the correction impulse of eq. 20 acts: a rate jump, or a torque held over Ts."""
 
@@ -121,22 +128,36 @@ def _vec(prefix: str, n: int = 3) -> tuple[str, ...]:
 _TABLE1 = "the preset's (Table 1)"
 
 PARAMS: tuple[Param, ...] = (
-    # The arm (Table 1): the controller's model, and today also the plant.
+    # The arm (Table 1): the controller's model (feedforward, computed torque, C = K I), and
+    # the plant too unless the plant section says otherwise; lengths and gravity are shared.
     Param("arm.length", _vec("length"), "m", "link lengths l_j", derived=_TABLE1,
           low=0, low_open=True, typical=(0.01, 10), block="arm", fields=_vec("length"),
           broadcast=True, required=True),
     Param("arm.centroid", _vec("centroid"), "m",
           "centroid distance r_j from the proximal joint, 0 <= r_j <= l_j", derived=_TABLE1,
-          low=0, typical=(0, 10), block="arm", fields=_vec("centroid"), broadcast=True,
+          low=0, typical=(0, 10), block="model", fields=_vec("centroid"), broadcast=True,
           required=True),
     Param("arm.mass", _vec("mass"), "kg", "link masses m_j", derived=_TABLE1, low=0,
-          low_open=True, typical=(1e-3, 1000), block="arm", fields=_vec("mass"), broadcast=True,
-          required=True),
+          low_open=True, typical=(1e-3, 1000), block="model", fields=_vec("mass"),
+          broadcast=True, required=True),
     Param("arm.inertia", _vec("inertia"), "kg m^2", "centroidal link inertias I_j",
-          derived=_TABLE1, low=0, low_open=True, typical=(1e-6, 100), block="arm",
+          derived=_TABLE1, low=0, low_open=True, typical=(1e-6, 100), block="model",
           fields=_vec("inertia"), broadcast=True, required=True),
     Param("arm.gravity", ("gravity",), "m/s^2", "gravity g along -y", default=9.81, low=0,
           typical=(0, 30), block="arm", fields=("gravity",)),
+    # The plant: the arm that moves (dynamics, and the rate jump of an instant impulse).
+    Param("plant.centroid", _vec("plant_centroid"), "m",
+          "the true centroid distances, 0 <= r_j <= l_j", derived="the arm's",
+          default_from="arm.centroid", low=0, typical=(0, 10), block="plant",
+          fields=_vec("centroid"), broadcast=True, optional=True, recorded=True),
+    Param("plant.mass", _vec("plant_mass"), "kg", "the true link masses",
+          derived="the arm's", default_from="arm.mass", low=0, low_open=True,
+          typical=(1e-3, 1000), block="plant", fields=_vec("mass"), broadcast=True,
+          optional=True, recorded=True),
+    Param("plant.inertia", _vec("plant_inertia"), "kg m^2", "the true centroidal inertias",
+          derived="the arm's", default_from="arm.inertia", low=0, low_open=True,
+          typical=(1e-6, 100), block="plant", fields=_vec("inertia"), broadcast=True,
+          optional=True, recorded=True),
     # The desired motion (Section 2.4, eqs. 23-25).
     Param("trajectory.start", ("start_x", "start_y", "start_phi"), "m, m, deg",
           "tip pose [x, y, phi] at t = 0", block="task", fields=("start_x", "start_y",
@@ -205,8 +226,11 @@ PARAMS: tuple[Param, ...] = (
           default=0.0, typical=(-1e4, 1e4), block="loads", fields=("payload_force",),
           recorded=True),
     Param("payload.known", ("payload_known",), "",
-          "does the feedforward compensate the payload", default=False, kind="bool",
+          "does the controller's model include the payload", default=False, kind="bool",
           block="loads", fields=("payload_known",), recorded=True),
+    Param("payload.model", ("payload_model",), "",
+          "force: a tip force W; mass: a point mass W / g at the tip of link 3 (inertia too)",
+          default="force", kind=PayloadModel, recorded=True),
     Param("disturbance.time", ("disturbance_time",), "s",
           "the step disturbance acts from the first RK4 substep at or after this time",
           default=0.0, low=0, typical=(0, 100)),

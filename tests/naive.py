@@ -451,3 +451,11 @@ if __name__ == "__main__":
     print(f"status {status}, {trajectory.shape[0]} samples, {elapsed:.2f} s")
     for name, value in zip(L.METRIC_NAMES, values, strict=True):
         print(f"{name:22s} {value:.12g}")
+
+
+def case_of(blocks, i):
+    """Lane i of the engine's blocks as a case mapping (the inverse of ``blocks_of``)."""
+    return {
+        block: dict(zip(fields, np.asarray(arrays[:, i], dtype=float), strict=True))
+        for block, fields, arrays in zip(L.Blocks._fields, L.BLOCK_FIELDS, blocks, strict=True)
+    }

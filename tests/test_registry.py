@@ -53,7 +53,8 @@ def test_each_leaf_is_validated_as_the_registry_says(param):
     if isinstance(param.kind, type):
         with pytest.raises(cfg.ConfigError, match=param.name):
             config_with("no-such-choice")
-        assert set(KERNEL_CODES[param.path]) == {v.value for v in param.kind}
+        if param.block:  # packed into the kernel as a code
+            assert set(KERNEL_CODES[param.path]) == {v.value for v in param.kind}
 
 
 def test_the_case_table_has_every_registry_column():
@@ -108,13 +109,14 @@ def test_pack_puts_each_value_in_its_named_field(
     assert loads["payload_force"] == force and loads["payload_known"] == float(known)
     assert [loads[f"disturbance_torque{j}"] for j in (1, 2, 3)] == torque
     assert [loads["disturbance_force1"], loads["disturbance_force2"]] == tip
-    assert np.array_equal(b.model, b.plant)  # no plant section yet: the model arm moves
+    assert np.array_equal(b.model, b.plant)  # no plant section given: the model arm moves
 
 
 def test_docs_config_md_holds_the_registry_table():
     text = (ROOT / "docs" / "config.md").read_text()
     begin, end = "<!-- registry table: begin -->\n", "\n<!-- registry table: end -->"
-    assert text[text.index(begin) + len(begin) : text.index(end)] == params.docs_table()
+    table = text[text.index(begin) + len(begin) : text.index(end)]
+    assert table == params.docs_table(), "run scripts/config_table.py"
 
 
 def test_component_paths_round_trip():
