@@ -39,7 +39,7 @@ def load_case(path: str | Path, case: int = 0, overrides: Sequence[str] = ()) ->
     if not 0 <= case < space.n_cases:
         raise ConfigError(f"--case {case}: the config has cases 0..{space.n_cases - 1}")
     row = space.cases(np.array([case]))
-    pins = [(p, plain_value(row[label_column(p)].iloc[0]), f"case {case}") for p in space.swept]
+    pins = [(p, plain_value(row[label_column(p)].iloc[0]), f"case {case}") for p in space.varied]
     rest = [s for s in settings if s not in shapes_sweep]
     single = {k: v for k, v in raw.items() if k != "sweep"}
     loaded, single = config.apply(config.validate(single, source), single, pins + rest, source)

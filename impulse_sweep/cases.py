@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from . import config as cfg
-from . import params
+from . import params, sampling
 from .config import Config, ConfigError
 from .core import layout
 from .core.engine import path_failure
@@ -106,12 +106,40 @@ def _count(config: Config, source: str) -> int:
     if len(set(zipped.values())) > 1:
         raise ConfigError(f"{source}: sweep.zip: axes must have equal lengths, got {zipped}")
     grid = [n for (group, _), n in lengths.items() if group == "grid"]
-    return math.prod(grid) * (next(iter(zipped.values())) if zipped else 1)
+    samples = config.sweep.sample.n if config.sweep.sample else 1
+    return math.prod(grid) * (next(iter(zipped.values())) if zipped else 1) * samples
 
 
-def _refuse_overlaps(axes: list[Axis], source: str) -> None:
+def _samples(sample: Any, paths: list[str], source: str) -> dict[str, np.ndarray]:
+    """The n values of each sampled path, as arrays to index by sample_id."""
+    if sample is None:
+        return {}
+    for path in paths:
+        where = f"{source}: sweep.sample.params.{path}"
+        if path in cfg.SET_ONLY_PATHS:
+            raise ConfigError(f"{where}: {path!r} cannot be sampled; sample one of its fields")
+        try:
+            base, component = cfg.split_path(path)
+        except ConfigError as error:
+            raise ConfigError(f"{where}: {error}") from None
+        if params.BY_PATH[base].size and component is None:
+            raise ConfigError(
+                f"{where}: a vector; sample one component (e.g. {base}1) or each one apart"
+            )
+    values = sampling.sample_values(sample, source)
+    return {p: np.asarray(v, dtype=float if _numeric(v) else object) for p, v in values.items()}
+
+
+def _numeric(values: Any) -> bool:
+    return all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+
+
+def _refuse_overlaps(axes: list[Axis], source: str, sampled: list[str] = ()) -> None:
     """Two axes that set one field (damping.K and damping.K3): the later would silently win."""
     owner: dict[str, str] = {}
+    for path in sampled:
+        for column in columns_of(path):
+            owner[column] = f"sweep.sample.params.{path}"
     for axis in axes:
         for path in axis.paths:
             for column in columns_of(path):
@@ -143,7 +171,11 @@ class CaseSource(Protocol):
 
 
 class CaseSpace:
-    """The numbered cases of a config: the base case crossed with the sweep's axes."""
+    """The numbered cases of a config: the base case crossed with the sweep's axes.
+
+    With `sweep.sample`, each design point (a combination of the axes) has the same n samples
+    of the sampled parameters (common random numbers): case_id = design * n + sample_id.
+    """
 
     def __init__(self, config: Config, raw: Mapping, source: str, max_cases: int = MAX_CASES):
         self.config = config
@@ -162,7 +194,11 @@ class CaseSpace:
         if config.sweep.zip:
             self.axes.append(_axis(config, raw, source, "zip", config.sweep.zip))
         self.swept = [p for axis in self.axes for p in axis.paths]
-        _refuse_overlaps(self.axes, source)
+        self.sample = config.sweep.sample
+        self.sampled: list[str] = list(self.sample.params) if self.sample else []
+        self.n_samples = self.sample.n if self.sample else 1
+        self._samples = _samples(self.sample, self.sampled, source)
+        _refuse_overlaps(self.axes, source, self.sampled)
         strides = np.cumprod([1] + [len(axis) for axis in reversed(self.axes)])[::-1]
         self._strides = strides[1:]
 
@@ -171,8 +207,14 @@ class CaseSpace:
 
     @property
     def swept_columns(self) -> list[str]:
-        """The case-table column of each swept path, in sweep order."""
-        return [label_column(p) for p in self.swept]
+        """The case-table column of each swept path in sweep order, then the sample's."""
+        sampled = ["sample_id", *(label_column(p) for p in self.sampled)] if self.sample else []
+        return [label_column(p) for p in self.swept] + sampled
+
+    @property
+    def varied(self) -> list[str]:
+        """Every path set per case: the axes' and the sampled ones."""
+        return self.swept + self.sampled
 
     def table(self, start: int = 0, stop: int | None = None) -> pd.DataFrame:
         """Cases start..stop-1 (see `cases`)."""
@@ -184,12 +226,20 @@ class CaseSpace:
         case_id = np.asarray(case_id, dtype=np.int64)
         columns: dict[str, Any] = {"case_id": case_id}
         flat = {c: np.full(len(case_id), v) for c, v in self.base.items()}
+        design, sample_id = case_id // self.n_samples, case_id % self.n_samples
         for axis, stride in zip(self.axes, self._strides, strict=True):
-            index = (case_id // stride) % len(axis)
+            index = (design // stride) % len(axis)
             for col in axis.labels:
                 columns[col] = _take(axis.labels[col], index)
             for col in axis.fields:
                 flat[col] = axis.fields[col].to_numpy()[index]
+        if self.sample:
+            columns["sample_id"] = sample_id
+            for path, values in self._samples.items():
+                picked = values[sample_id]
+                columns[label_column(path)] = picked
+                (flat_column,) = columns_of(path)
+                flat[flat_column] = picked
         return resolve(pd.DataFrame({**columns, **flat}))
 
     def check(self, block: int = 65_536) -> None:
@@ -425,10 +475,11 @@ _PATH_FIELDS = (
 
 
 def _which(table: pd.DataFrame, space: CaseSpace, row: int) -> str:
-    if not space.swept:
+    varied = getattr(space, "varied", space.swept)
+    if not varied:
         return ""
     values = ", ".join(
-        f"{p}={plain_value(table[label_column(p)].iloc[row])!r}" for p in space.swept
+        f"{p}={plain_value(table[label_column(p)].iloc[row])!r}" for p in varied
     )
     return f" (case {int(table['case_id'].iloc[row])}: {values})"
 

@@ -125,9 +125,70 @@ class Logspace(Section):
 AxisSpec = Annotated[list[Any], Field(min_length=1)] | Linspace | Logspace | Range
 
 
+class Uniform(Section):
+    uniform: Annotated[list[Real], Field(min_length=2, max_length=2)]  # [low, high]
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Uniform:
+        if not self.uniform[0] < self.uniform[1]:
+            raise ValueError(f"uniform [low, high] needs low < high, got {self.uniform}")
+        return self
+
+
+class Normal(Section):
+    normal: Annotated[list[Real], Field(min_length=2, max_length=2)]  # [mean, std]
+
+    @model_validator(mode="after")
+    def _spread(self) -> Normal:
+        if not self.normal[1] > 0:
+            raise ValueError(f"normal [mean, std] needs std > 0, got {self.normal}")
+        return self
+
+
+class TruncNorm(Section):
+    truncnorm: Annotated[list[Real], Field(min_length=4, max_length=4)]  # [mean, std, lo, hi]
+
+    @model_validator(mode="after")
+    def _bounds(self) -> TruncNorm:
+        mean, std, low, high = self.truncnorm
+        if not (std > 0 and low < high):
+            raise ValueError(
+                f"truncnorm [mean, std, low, high] needs std > 0 and low < high, got "
+                f"{self.truncnorm}"
+            )
+        return self
+
+
+class LogNormal(Section):
+    lognormal: Annotated[list[Real], Field(min_length=2, max_length=2)]  # [mu, sigma] of log
+
+    @model_validator(mode="after")
+    def _spread(self) -> LogNormal:
+        if not self.lognormal[1] > 0:
+            raise ValueError(f"lognormal [mu, sigma] needs sigma > 0, got {self.lognormal}")
+        return self
+
+
+class Choice(Section):
+    choice: Annotated[list[Any], Field(min_length=1)]
+
+
+Distribution = Uniform | Normal | TruncNorm | LogNormal | Choice
+
+
+class Sample(Section):
+    """`sweep.sample`: n samples of the given parameters at every design point."""
+
+    method: Literal["sobol", "halton", "lhs", "random"] = "sobol"
+    n: Annotated[int, Field(ge=1)]
+    seed: Annotated[int, Field(ge=0)] = 0
+    params: Annotated[dict[str, Distribution], Field(min_length=1)]
+
+
 class Sweep(Section):
     grid: dict[str, AxisSpec] = {}
     zip: dict[str, AxisSpec] = {}
+    sample: Sample | None = None
 
 
 class _Config(Section):
@@ -175,11 +236,34 @@ VECTOR_SIZES = {p.path: p.size for p in params.PARAMS}
 SET_ONLY_PATHS = ("name", "arm", "sweep")  # settable with --set, not sweepable
 SWEEP_GROUPS = ("sweep.grid.", "sweep.zip.")  # --set sweep.grid.damping.K=[0, 1] adds an axis
 SET_ONLY_PATHS += ("sweep.grid", "sweep.zip")  # --set sweep.zip={} replaces a whole group
+SAMPLE_KEYS = ("method", "n", "seed")  # --set sweep.sample.seed=8; sweep.sample.params.<path>
 
 
 def shapes_sweep(path: str) -> bool:
     """Does a --set of this path change the sweep (its axes) rather than the base config?"""
-    return path in ("sweep", "sweep.grid", "sweep.zip") or path.startswith(SWEEP_GROUPS)
+    return (
+        path in ("sweep", "sweep.grid", "sweep.zip", "sweep.sample")
+        or path.startswith(SWEEP_GROUPS)
+        or path.startswith("sweep.sample.")
+    )
+
+
+def _sample_path(path: str) -> list[str] | None:
+    """'sweep.sample.seed' -> ['seed']; 'sweep.sample.params.payload.force' -> ['params',
+    'payload.force']; 'sweep.sample' -> []; any other path -> None. ConfigError if unknown."""
+    if path == "sweep.sample":
+        return []
+    if not path.startswith("sweep.sample."):
+        return None
+    rest = path.removeprefix("sweep.sample.")
+    if rest in SAMPLE_KEYS or rest == "params":
+        return [rest]
+    if rest.startswith("params."):
+        split_path(rest.removeprefix("params."))
+        return ["params", rest.removeprefix("params.")]
+    raise ConfigError(
+        f"unknown path {path!r}; sweep.sample takes {', '.join(SAMPLE_KEYS)} and params.<path>"
+    )
 
 
 def split_path(path: str) -> tuple[str, int | None]:
@@ -232,7 +316,9 @@ def _location(loc: tuple) -> str:
 def _is_union_tag(part: Any) -> bool:
     # pydantic names the union member it tried ('list[...]', 'ArmSpec', 'function-before[...]').
     return isinstance(part, str) and (
-        "[" in part or part in {"ArmSpec", "Linspace", "Logspace", "Range", "str"}
+        "[" in part
+        or part in {"ArmSpec", "Linspace", "Logspace", "Range", "str"}
+        or part in {"Uniform", "Normal", "TruncNorm", "LogNormal", "Choice"}
     )
 
 
@@ -293,7 +379,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     try:
         if group is not None:
             split_path(path.removeprefix(group))
-        elif path not in SET_ONLY_PATHS:
+        elif _sample_path(path) is None and path not in SET_ONLY_PATHS:
             split_path(path)
     except ConfigError as error:
         raise ConfigError(f"--set {text!r}: {error}") from None
@@ -312,6 +398,23 @@ def with_value(config: Config, raw: Mapping, path: str, value: Any, source: str)
         return raw
     if path in SET_ONLY_PATHS:
         raw[path] = value
+        return raw
+    keys = _sample_path(path)
+    if keys is not None:
+        sweep = raw.setdefault("sweep", {})
+        if not isinstance(sweep, dict):
+            raise ConfigError(f"{source}: sweep: must be a mapping of grid, zip and sample")
+        if not keys:
+            sweep["sample"] = value
+            return raw
+        target = sweep.setdefault("sample", {})
+        for key in keys[:-1]:
+            if not isinstance(target, dict):
+                break
+            target = target.setdefault(key, {})
+        if not isinstance(target, dict):
+            raise ConfigError(f"{source}: sweep.sample: must be a mapping")
+        target[keys[-1]] = value
         return raw
     group = next((g for g in SWEEP_GROUPS if path.startswith(g)), None)
     if group is not None:

@@ -36,7 +36,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import yaml
 
-from . import params
+from . import params, sampling
 from .cases import CaseSource, case_keys, pack
 from .core import layout
 from .core.engine import simulate_many
@@ -277,6 +277,8 @@ def run(
                 "jobs": jobs,
             }
         )
+        if getattr(space, "sample", None) is not None:  # the seed and method, for reruns
+            manifest["sample"] = sampling.describe(space.sample)
         # The manifest first: from then on the directory is known as this config's results.
         config_text = yaml.safe_dump(space.config.model_dump(mode="json"), sort_keys=False)
         _write_or_fail(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
