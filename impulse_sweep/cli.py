@@ -350,5 +350,43 @@ def compare(
     typer.echo(format_table(ranked.drop(columns="case_ids").assign(cases=cases), fmt), nl=False)
 
 
+@command(
+    "impulse-sweep sensitivity configs/uncertainty.yaml --metric peak_err_x --plot sobol.png"
+)
+def sensitivity(
+    config: ConfigPath,
+    metric: Annotated[str, typer.Option(help="The metric, e.g. peak_err_x.")],
+    n: Annotated[int, typer.Option(help="Base samples, a power of 2: n (d + 2) cases.")] = 1024,
+    out: Annotated[
+        Path | None, typer.Option(help="Write the indices to a .csv or .parquet file.")
+    ] = None,
+    plot: Annotated[Path | None, typer.Option(help="Bar chart: a .png, .svg or .pdf.")] = None,
+    set_: SetOption = None,
+) -> None:
+    """First-order and total Sobol indices of a metric to each sampled parameter.
+
+    Over the distributions of the config's sweep.sample.params, at its base case (the grid's
+    axes are not varied); 95 % bootstrap confidence intervals.
+    """
+    from .figures import check_figure_path, new_figure, plot_sensitivity, save_figure
+    from .figures.common import check_table_path, save_table
+    from .sensitivity import sobol_sensitivity
+
+    check_table_path(out, "out")
+    check_figure_path(plot, "plot")
+    result = sobol_sensitivity(load_space(config, set_ or []), metric, n)
+    typer.echo(
+        f"{metric}: Sobol indices over {len(result.cases)} cases (n = {n}), "
+        "95 % bootstrap intervals"
+    )
+    typer.echo(result.indices.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
+    if out is not None:
+        typer.echo(save_table(result.indices, out))
+    if plot is not None:
+        figure = new_figure((6.4, 1.2 + 0.5 * len(result.indices)))
+        plot_sensitivity(result.indices, metric, ax=figure.add_subplot())
+        typer.echo(save_figure(figure, plot))
+
+
 if __name__ == "__main__":
     app()

@@ -3,6 +3,7 @@
 - `contour`: filled, labelled contours of a metric over two swept axes (Figs. 13-15).
 - `tables`: the paper's Table 2 for chosen cases, as Markdown, CSV or LaTeX.
 - `trajectory`: trajectories of one case with overlays of variants (Figs. 2-12).
+- `sensitivity`: bar charts of Sobol indices.
 - `common`: Agg figures without pyplot, and writing figure and text files.
 
 Plot functions take an optional ``ax=``, return their artists and have no ``**kwargs`` (an
@@ -21,6 +22,7 @@ from .contour import (
     draw_contours,
     plot_contour,
 )
+from .sensitivity import plot_sensitivity
 from .tables import (
     PAPER_K,
     PAPER_SAMPLING_TIME,
@@ -43,6 +45,7 @@ from .trajectory import (
 )
 
 __all__ = [
+    "plot_sensitivity",
     "DPI",
     "FIGURE_FORMATS",
     "JOINT_METRICS",

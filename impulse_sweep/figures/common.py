@@ -11,6 +11,7 @@ import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
+import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -59,4 +60,28 @@ def save_text(text: str, path: str | Path) -> Path:
     path = Path(path)
     with _writing(path):
         path.write_text(text)
+    return path
+
+
+TABLE_FORMATS = (".csv", ".parquet")
+
+
+def check_table_path(path: Path | None, what: str = "out") -> None:
+    """OutputError unless `path` (None: no path given) ends in .csv or .parquet."""
+    if path is not None and Path(path).suffix.lower() not in TABLE_FORMATS:
+        raise OutputError(
+            f"{what} {path}: unsupported table format {Path(path).suffix or '(none)'!r}; "
+            f"use one of {', '.join(TABLE_FORMATS)}"
+        )
+
+
+def save_table(frame: pd.DataFrame, path: str | Path) -> Path:
+    """Write a data frame as .csv or .parquet by suffix, creating the directory."""
+    path = Path(path)
+    check_table_path(path, "table")
+    with _writing(path):
+        if path.suffix.lower() == ".csv":
+            frame.to_csv(path, index=False)
+        else:
+            frame.to_parquet(path, index=False)
     return path
