@@ -692,6 +692,65 @@ def bench_paper_warm(work: Path, env: dict, repeat: int = 5) -> dict:
     return best
 
 
+# ------------------------------------------------------------------ 6. lockstep mixes
+
+
+MIX_CASES = 4096
+_MIX_BASE = ["sweep={}", "simulation.sampling_time=0.005", "payload.force=20"]
+_MIX_SAMPLE = "sweep.sample={{n: {n}, method: random, params: {{{params}}}}}"
+_ONE_PLANT = "payload.force: {uniform: [0, 40]}"
+_OWN_PLANT = (
+    "payload.force: {uniform: [0, 40]}, plant.mass1: {uniform: [4.05, 4.95]}, "
+    "plant.mass2: {uniform: [3.42, 4.18]}, plant.mass3: {uniform: [2.88, 3.52]}, "
+    "plant.inertia3: {uniform: [0.09, 0.11]}"
+)
+_GAINS = ["controller.kp=[300, 200, 50]", "controller.kd=[30, 20, 3]", "controller.omega=20"]
+_ALL_LAWS = "controller.law: {choice: [impulse, feedforward, pid, computed_torque]}"
+
+
+def mix_spaces(n: int = MIX_CASES) -> dict:
+    """The case spaces of group 6: each pair differs only in what varies per lane."""
+    config = str(PAPER)
+
+    def space(params: str, extra=()):
+        return load_space(config, [*_MIX_BASE, *extra, _MIX_SAMPLE.format(n=n, params=params)])
+
+    return {
+        "one plant": space(_ONE_PLANT),
+        "every case its own plant": space(_OWN_PLANT),
+        "one law (impulse)": space(_ONE_PLANT, _GAINS),
+        "all four laws mixed": space(f"{_ONE_PLANT}, {_ALL_LAWS}", _GAINS),
+    }
+
+
+def bench_mixes(rounds: int = 3) -> dict:
+    """Kernel seconds per case (run_chunk's wall_time_s) of 4,096 cases per space, the spaces
+    interleaved each round, best of `rounds`; the ratios are the issues' targets (<= 1.3)."""
+    spaces = mix_spaces()
+    ids = np.arange(MIX_CASES)
+    for space in spaces.values():
+        run_chunk(space, ids[:32])  # compile outside the timing
+    best = dict.fromkeys(spaces, math.inf)
+    for _ in range(rounds):
+        for name, space in spaces.items():
+            settle()
+            frame = run_chunk(space, ids)
+            best[name] = min(best[name], float(frame["wall_time_s"].iloc[0]))
+    return {
+        "ms_per_case": {k: v * 1e3 for k, v in best.items()},
+        "own_plant_over_one": best["every case its own plant"] / best["one plant"],
+        "mixed_laws_over_one": best["all four laws mixed"] / best["one law (impulse)"],
+    }
+
+
+def print_mixes(mix: dict) -> None:
+    print(f"6. lockstep mixes ({MIX_CASES:,} paper cases, Ts = 5 ms, kernel ms per case)")
+    for name, ms in mix["ms_per_case"].items():
+        print(f"   {name:28s} {ms:.4f}")
+    print(f"   own plant / one plant: {mix['own_plant_over_one']:.3f} (target <= 1.3)")
+    print(f"   four laws / one law:   {mix['mixed_laws_over_one']:.3f} (target <= 1.3)\n")
+
+
 # ------------------------------------------------------------------ 5. against a baseline commit
 
 
@@ -1168,6 +1227,8 @@ def main(argv: list[str] | None = None) -> int:
         print_sweeps(results["sweeps"])
         results["paper"] = {"cold": cold, "warm": bench_paper_warm(work, env)}
         print_paper(results["paper"])
+        results["mixes"] = bench_mixes()
+        print_mixes(results["mixes"])
         if args.baseline:
             compared = (10_000,) if args.quick else SWEEP_SIZES[1:]
             calls = 20 if args.quick else 40
