@@ -668,14 +668,20 @@ SHORT_CASES = {
 }  # fmt: skip
 
 
-@pytest.mark.nojit
-@pytest.mark.parametrize("name", list(SHORT_CASES))
-def test_short_cases_match_the_reference(name):
-    metrics, status, trajectory = run(SHORT_CASES[name])
-    ref_metrics, ref_status, ref_trajectory = naive.simulate(SHORT_CASES[name])
+def assert_matches_reference(c):
+    """The engine against tests/naive.py on one case: 1e-9 relative, metrics and trajectory."""
+    metrics, status, trajectory = run(c)
+    ref_metrics, ref_status, ref_trajectory = naive.simulate(c)
     assert status == ref_status == L.STATUS_OK
     assert_allclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)
     assert_trajectories_match(trajectory, ref_trajectory)
+    return metrics, trajectory
+
+
+@pytest.mark.nojit
+@pytest.mark.parametrize("name", list(SHORT_CASES))
+def test_short_cases_match_the_reference(name):
+    assert_matches_reference(SHORT_CASES[name])
 
 
 @pytest.mark.nojit
@@ -719,11 +725,7 @@ LAW_CASES = {
 
 @pytest.mark.parametrize("name", list(LAW_CASES))
 def test_each_law_matches_the_reference(name):
-    metrics, status, trajectory = run(LAW_CASES[name])
-    ref_metrics, ref_status, ref_trajectory = naive.simulate(LAW_CASES[name])
-    assert status == ref_status == L.STATUS_OK
-    assert_allclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)
-    assert_trajectories_match(trajectory, ref_trajectory)
+    metrics, trajectory = assert_matches_reference(LAW_CASES[name])
     if "feedforward" in name:  # no feedback: no effort at all
         assert metrics[L.CORRECTION_IMPULSE + 3] == 0.0
         assert np.all(trajectory[:-1, L.TR_IMPULSE : L.TR_IMPULSE + 3] == 0.0)
