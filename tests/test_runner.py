@@ -174,10 +174,11 @@ def test_parquet_schema(mixed):
         "payload_force",
         "position_gain",
         *(f"{gain}{j}" for gain in ("kp", "kd", "ki", "omega", "zeta") for j in (1, 2, 3)),
+        *(f"plant_{leaf}{j}" for leaf in ("centroid", "mass", "inertia") for j in (1, 2, 3)),
         *METRICS,
         "wall_time_s",
     ]
-    strings = ["case_key", "law", "impulse_mode", "status", "message"]
+    strings = ["case_key", "law", "impulse_mode", "payload_model", "status", "message"]
     expected = {"case_id": "int64", "payload_known": "bool"}
     expected |= {c: "double" for c in floats} | {c: "string" for c in strings}
     types = {f.name: f.type for f in schema}
