@@ -4,6 +4,7 @@
   `read_table`.
 - `columns`: units and readable names of the columns, name and config-path resolution.
 - `select`: the one selection language (where, constraints, by and stats) of every reader.
+- `optimum`: decisions over them: the best case under constraints, the exact Pareto front.
 """
 
 from .columns import (
@@ -22,6 +23,25 @@ from .columns import (
     values_text,
 )
 from .load import Results, load_results, read_table
+from .optimum import (
+    Choice,
+    Front,
+    Objective,
+    Sense,
+    best,
+    best_by,
+    best_cases,
+    choice_record,
+    choice_text,
+    competing,
+    constraints_of,
+    design_columns,
+    objectives_of,
+    pareto_cases,
+    pareto_front,
+    pareto_mask,
+    short_names,
+)
 from .select import (
     OPERATORS,
     STAT_FORMS,
@@ -41,18 +61,34 @@ __all__ = [
     "OPERATORS",
     "RTOL",
     "STAT_FORMS",
+    "Choice",
     "Constraint",
+    "Front",
+    "Objective",
     "Results",
+    "Sense",
     "aggregate",
     "axis_label",
+    "best",
+    "best_by",
+    "best_cases",
     "by_columns",
+    "choice_record",
+    "choice_text",
+    "competing",
+    "constraints_of",
     "describe",
+    "design_columns",
     "format_value",
     "group_by",
     "hashable",
     "is_numeric",
     "load_results",
     "numeric_column",
+    "objectives_of",
+    "pareto_cases",
+    "pareto_front",
+    "pareto_mask",
     "parse_constraint",
     "parse_stats",
     "parse_where",
@@ -60,6 +96,7 @@ __all__ = [
     "resolve_column",
     "same_values",
     "select",
+    "short_names",
     "unit_of",
     "values_text",
 ]

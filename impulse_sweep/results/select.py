@@ -165,15 +165,18 @@ class Constraint:
         return excess.clip(lower=0.0) / max(abs(self.bound), _SCALE_FLOOR)
 
 
-def parse_constraint(text: str, cases: pd.DataFrame | None = None) -> Constraint:
+def parse_constraint(
+    text: str, cases: pd.DataFrame | None = None, what: str = "constraint"
+) -> Constraint:
     """'peak_err_x <= 1e-3' -> Constraint('peak_err_x', '<=', 0.001); spaces optional.
 
     With `cases`, the column is resolved now (a config path becomes its column) and must be
-    numeric. SelectionError naming the expression and the allowed form otherwise.
+    numeric. SelectionError naming the expression and the allowed form otherwise; `what`
+    names its role at the start of the message ("bound 'x < 1': ...").
     """
 
     def bad(reason: str) -> SelectionError:
-        return SelectionError(f"constraint {text!r}: {reason}; {_CONSTRAINT_FORM}")
+        return SelectionError(f"{what} {text!r}: {reason}; {_CONSTRAINT_FORM}")
 
     found = _OPERATOR.search(text)
     if found is None:
@@ -188,7 +191,7 @@ def parse_constraint(text: str, cases: pd.DataFrame | None = None) -> Constraint
     constraint = Constraint(column, found[0], float(bound))
     if cases is None:
         return constraint
-    resolved = numeric_column(cases, column, f"constraint {text!r}: column")
+    resolved = numeric_column(cases, column, f"{what} {text!r}: column")
     return Constraint(resolved, constraint.op, constraint.bound)
 
 
