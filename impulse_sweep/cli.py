@@ -265,9 +265,27 @@ XAxis = Annotated[str | None, typer.Option("--x", help="Column or config path; d
 YAxis = Annotated[
     str | None, typer.Option("--y", help="Column or config path; default the sampling time.")
 ]
+SubjectTo = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--subject-to",
+        metavar="EXPR",
+        help="A constraint COLUMN OP NUMBER, OP one of <=, <, >=, > (COLUMN a metric, column "
+        "or config path), e.g. 'correction_impulse <= 64'; repeatable, all must hold.",
+    ),
+]
+JsonFlag = Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")]
 
 
-@command("impulse-sweep contour results/paper --metric peak_err_x")
+def _split(values: list[str] | None) -> list[str]:
+    """Repeated and comma-separated option values as one list: ['a,b', 'c'] -> [a, b, c]."""
+    return [v.strip() for text in values or [] for v in text.split(",") if v.strip()]
+
+
+@command(
+    "impulse-sweep contour results/paper --metric peak_err_x "
+    "--bound 'correction_impulse <= 63.9'"
+)
 def contour(
     results_dir: ResultsDir,
     metric: Annotated[
@@ -277,16 +295,151 @@ def contour(
     y: YAxis = None,
     where: WhereOption = None,
     per_joint: Annotated[bool, typer.Option(help="One file per joint, not 3 panels.")] = False,
+    bound: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--bound",
+            metavar="EXPR",
+            help="An upper (or lower) bound COLUMN OP NUMBER, e.g. 'peak_err_x <= 0.13': "
+            "hatch where it is violated, draw its line and star the metric's least value "
+            "within every bound; repeatable.",
+        ),
+    ] = None,
     out: FigureOut = None,
 ) -> None:
-    """Contours of a metric over K and sampling time (Figs. 13-15) into RESULTS_DIR/figures/."""
+    """Contours of a metric over K and sampling time (Figs. 13-15) into RESULTS_DIR/figures/.
+
+    --x and --y take any swept path (e.g. --x controller.position_gain); --bound draws the
+    paper's "upper bound error zone" and the constrained optimum.
+    """
     from .figures import contour_figures, save_figure
     from .results import load_results
 
     figures = contour_figures(load_results(results_dir), metric=metric, x=x, y=y,
-                              where=where or [], per_joint=per_joint, out=out)  # fmt: skip
+                              where=where or [], per_joint=per_joint, out=out,
+                              bounds=bound or [])  # fmt: skip
     for path, figure in figures.items():
         typer.echo(save_figure(figure, path))
+
+
+@command(
+    "impulse-sweep best results/paper --minimize peak_err_x "
+    "--subject-to 'correction_impulse <= 63.9' --by simulation.sampling_time"
+)
+def best(
+    results_dir: ResultsDir,
+    minimize: Annotated[
+        str | None, typer.Option(metavar="METRIC", help="The numeric column to minimize.")
+    ] = None,
+    maximize: Annotated[
+        str | None, typer.Option(metavar="METRIC", help="The numeric column to maximize.")
+    ] = None,
+    subject_to: SubjectTo = None,
+    where: WhereOption = None,
+    by: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="COLS",
+            help="The best case of each group of these columns (comma-separated or repeated).",
+        ),
+    ] = None,
+    json_: JsonFlag = False,
+) -> None:
+    """The best ok case: least (or greatest) METRIC among those meeting every --subject-to.
+
+    Ties go to the lowest case_id. When no ok case meets the constraints, the least-infeasible
+    one (smallest sum of violations relative to their bounds) is shown, labelled INFEASIBLE,
+    and the exit code is 1. --json prints {"feasible", "case_id", "objective", "params",
+    "metrics", ...} (a list of them with --by).
+    """
+    from .results import best_cases, choice_record, choice_text, design_columns, load_results
+
+    if (minimize is None) == (maximize is None):
+        raise InputError("--minimize or --maximize: give exactly one objective")
+    results = load_results(results_dir)
+    choices = best_cases(results, minimize=minimize, maximize=maximize,
+                         subject_to=subject_to or [], where=where or [],
+                         by=_split(by))  # fmt: skip
+    params = design_columns(results)
+    if json_:
+        records = [choice_record(c, params) for c in choices]
+        typer.echo(json.dumps(records if by else records[0], indent=2))
+    else:
+        typer.echo("\n".join(choice_text(c, params) for c in choices))
+    if not all(c.feasible for c in choices):
+        raise typer.Exit(code=1)
+
+
+@command(
+    "impulse-sweep pareto results/paper --minimize peak_err_x --minimize correction_impulse "
+    "--plot front.png"
+)
+def pareto(
+    results_dir: ResultsDir,
+    minimize: Annotated[
+        list[str] | None,
+        typer.Option(metavar="METRIC", help="An objective to minimize; repeatable."),
+    ] = None,
+    maximize: Annotated[
+        list[str] | None,
+        typer.Option(metavar="METRIC", help="An objective to maximize; repeatable."),
+    ] = None,
+    subject_to: SubjectTo = None,
+    where: WhereOption = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Write the front's cases, every column, to .csv or .parquet."),
+    ] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(help="Draw the first two objectives, front highlighted: .png, .svg, .pdf."),
+    ] = None,
+) -> None:
+    """The exact Pareto front of the ok cases over two or more objectives.
+
+    A case is on the front when no other ok case (meeting every --subject-to) is as good in
+    every objective and better in one; equal cases all stay. Objectives: the --minimize ones
+    in order, then the --maximize ones; the front is sorted by the first. Exit code 1 when no
+    ok case meets the constraints.
+    """
+    from .figures import (
+        check_figure_path,
+        check_table_path,
+        format_table,
+        front_figure,
+        front_table,
+        save_figure,
+        save_table,
+    )
+    from .results import load_results, pareto_cases
+
+    if len(minimize or []) + len(maximize or []) < 2:
+        raise InputError("--minimize, --maximize: a front needs two or more objectives")
+    check_table_path(out)
+    check_figure_path(plot, "plot")
+    results = load_results(results_dir)
+    front = pareto_cases(results, minimize=minimize or [], maximize=maximize or [],
+                         subject_to=subject_to or [], where=where or [])  # fmt: skip
+    if not front.feasible:
+        met = " and ".join(str(c) for c in front.constraints)
+        typer.echo(
+            f"INFEASIBLE: none of the {len(front.candidates)} ok case(s) meets {met}; "
+            "no front",
+            err=True,
+        )
+        raise typer.Exit(code=1)
+    if out is not None:
+        typer.echo(f"{save_table(front.front, out)}: {len(front.front)} case(s)", err=True)
+    if plot is not None:
+        path, figure = front_figure(results, front, plot)
+        typer.echo(f"{save_figure(figure, path)}", err=True)
+    if out is None:
+        typer.echo(
+            f"{len(front.front)} of {len(front.candidates)} ok case(s) on the front of "
+            + ", ".join(str(o) for o in front.objectives),
+            err=True,
+        )
+        typer.echo(format_table(front_table(results, front), "md"), nl=False)
 
 
 @command("impulse-sweep table results/paper --format md")

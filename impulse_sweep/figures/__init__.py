@@ -1,9 +1,11 @@
 """Figures and tables from sweep results: the paper's Figs. 2-15 and Table 2.
 
-- `contour`: filled, labelled contours of a metric over two swept axes (Figs. 13-15).
+- `contour`: filled, labelled contours of a metric over two swept axes (Figs. 13-15), with
+  bounds: the violated zone hatched, the bound's line and the constrained optimum starred.
+- `front`: the Pareto front of two objectives over every case.
 - `tables`: the paper's Table 2 for chosen cases, as Markdown, CSV or LaTeX.
 - `trajectory`: trajectories of one case with overlays of variants (Figs. 2-12).
-- `common`: Agg figures without pyplot, and writing figure and text files.
+- `common`: Agg figures without pyplot, and writing figure, text and table files.
 
 Plot functions take an optional ``ax=``, return their artists and have no ``**kwargs`` (an
 unknown keyword is a TypeError); the functions behind the commands return figures or text and
@@ -11,15 +13,35 @@ the files they go to, and `save_figure` / `save_text` write them. Reading result
 columns, selections) is `impulse_sweep.results`.
 """
 
-from .common import DPI, FIGURE_FORMATS, check_figure_path, new_figure, save_figure, save_text
+from .common import (
+    DPI,
+    FIGURE_FORMATS,
+    TABLE_FORMATS,
+    check_figure_path,
+    check_table_path,
+    new_figure,
+    save_figure,
+    save_table,
+    save_text,
+)
 from .contour import (
     JOINT_METRICS,
+    BoundZone,
     ContourPlot,
     Grid,
     contour_figures,
     contour_grid,
+    draw_bounds,
     draw_contours,
     plot_contour,
+)
+from .front import (
+    FrontPlot,
+    front_figure,
+    front_table,
+    front_title,
+    plot_front,
+    point_labels,
 )
 from .tables import (
     PAPER_K,
@@ -49,8 +71,11 @@ __all__ = [
     "PAPER_K",
     "PAPER_SAMPLING_TIME",
     "TABLE2_COLUMNS",
+    "TABLE_FORMATS",
+    "BoundZone",
     "CaseRuns",
     "ContourPlot",
+    "FrontPlot",
     "Grid",
     "Run",
     "Table",
@@ -58,16 +83,24 @@ __all__ = [
     "TrajectoryPlot",
     "What",
     "check_figure_path",
+    "check_table_path",
     "config_runs",
     "contour_figures",
     "contour_grid",
+    "draw_bounds",
     "draw_contours",
     "file_runs",
     "format_table",
+    "front_figure",
+    "front_table",
+    "front_title",
     "new_figure",
     "plot_contour",
+    "plot_front",
     "plot_trajectory",
+    "point_labels",
     "save_figure",
+    "save_table",
     "save_text",
     "table2",
     "table_format",

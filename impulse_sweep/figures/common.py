@@ -1,8 +1,10 @@
 """What every figure shares: an Agg canvas without pyplot, and writing files.
 
 pyplot is never imported, so nothing opens a window, no global figure state leaks and the
-user's backend is left alone. Writing is the one place that touches the disk: `save_figure`
-and `save_text` create the directory and turn an OSError into an OutputError.
+user's backend is left alone. Writing is the one place that touches the disk: `save_figure`,
+`save_text` and `save_table` create the directory and turn an OSError into an OutputError; an
+unknown file extension is refused before anything is computed (`check_figure_path`,
+`check_table_path`).
 """
 
 from __future__ import annotations
@@ -11,12 +13,14 @@ import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
+import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..errors import OutputError
 
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
+TABLE_FORMATS = (".csv", ".parquet")
 DPI = 150
 
 
@@ -33,6 +37,15 @@ def check_figure_path(path: Path | None, what: str = "out") -> None:
         raise OutputError(
             f"{what} {path}: unsupported figure format {Path(path).suffix or '(none)'!r}; "
             f"use one of {', '.join(FIGURE_FORMATS)}"
+        )
+
+
+def check_table_path(path: Path | None, what: str = "out") -> None:
+    """OutputError unless `path` (None: no path given) ends in .csv or .parquet."""
+    if path is not None and Path(path).suffix.lower() not in TABLE_FORMATS:
+        raise OutputError(
+            f"{what} {path}: unsupported table format {Path(path).suffix or '(none)'!r}; "
+            f"use one of {', '.join(TABLE_FORMATS)}"
         )
 
 
@@ -59,4 +72,16 @@ def save_text(text: str, path: str | Path) -> Path:
     path = Path(path)
     with _writing(path):
         path.write_text(text)
+    return path
+
+
+def save_table(frame: pd.DataFrame, path: str | Path) -> Path:
+    """Write a data table as CSV (full precision) or Parquet by suffix, creating the directory."""
+    path = Path(path)
+    check_table_path(path, "table")
+    with _writing(path):
+        if path.suffix.lower() == ".csv":
+            frame.to_csv(path, index=False)
+        else:
+            frame.to_parquet(path, index=False)
     return path
