@@ -288,7 +288,7 @@ disturbance: {time: 0.25, torque: [0.0, 0.0, 0.0], force: [0.0, -10.0]}
 sweep:
   grid:
     controller.rotor_inertia: [[1.0, 0.6, 0.1], [4.0, 2.4, 0.4]]
-    controller.position_gain: [0.0, 10.0, 30.0]
+    controller.position_gain: [0.0, 10.0, 30.0, 100.0]
     damping.K: [0.0, 1.9]
     simulation.sampling_time: [0.005, 0.01]
 """
@@ -300,13 +300,13 @@ SWEPT = [
 
 @pytest.fixture(scope="module")
 def diverging(tmp_path_factory):
-    """24 cases; the 12 with rotor inertias 4 times the link inertias diverge."""
+    """32 cases; the 16 with rotor inertias 4 times the link inertias diverge."""
     base = tmp_path_factory.mktemp("diverging")
     (base / "diverging.yaml").write_text(DIVERGING)
     out = base / "results"
     runner.run(load_space(base / "diverging.yaml"), out, jobs=1)
     cases = pd.read_parquet(out / "cases.parquet")
-    assert (cases["status"] == "diverged").sum() == 12
+    assert (cases["status"] == "diverged").sum() == 16
     return out
 
 
@@ -337,7 +337,7 @@ def test_best_cli_text_and_json(diverging):
                                    [("correction_impulse", "<=", 13.1)])  # fmt: skip
     assert feasible and result.output.startswith(f"case {case_id}: ")
     assert "subject to correction_impulse <= 13.1" in result.output
-    assert "12 not ok" in result.output  # the diverged cases are counted, not ranked
+    assert "16 not ok" in result.output  # the diverged cases are counted, not ranked
 
     result = invoke("best", diverging, "--minimize", "peak_err_x",
                     "--subject-to", "correction_impulse <= 13.1", "--json")  # fmt: skip
@@ -383,7 +383,7 @@ def test_best_by_gives_one_choice_per_group(diverging):
                     "simulation.sampling_time,controller.position_gain", "--json")  # fmt: skip
     assert result.exit_code == 0, result.output
     records = json.loads(result.output)
-    assert len(records) == 6
+    assert len(records) == 8
     for record in records:
         group = record["group"]
         assert set(group) == {"simulation_sampling_time", "controller_position_gain"}
@@ -401,7 +401,7 @@ def test_best_by_gives_one_choice_per_group(diverging):
 
 
 def test_best_ties_in_the_sweep_go_to_the_lowest_ok_case(diverging):
-    # payload_force is 20 in every case: all 12 ok cases tie; case 0 is ok.
+    # payload_force is 20 in every case: all 16 ok cases tie; case 0 is ok.
     (choice,) = best_cases(load_results(diverging), minimize="payload_force")
     assert choice.case_id == 0
     (choice,) = best_cases(load_results(diverging), maximize="payload_force",
@@ -451,7 +451,7 @@ def test_pareto_of_the_sweep_equals_the_loop(diverging, tmp_path):
         front = pareto_cases(load_results(diverging), minimize=minimize, maximize=maximize,
                              subject_to=[f"{c} {op} {b}" for c, op, b in bounds])  # fmt: skip
         assert set(front.front["case_id"]) == naive_pareto(cases, objectives, bounds)
-        assert len(front.candidates) == 12  # only the ok cases compete
+        assert len(front.candidates) == 16  # only the ok cases compete
 
 
 def test_pareto_cli_out_and_plot(diverging, tmp_path):
@@ -506,14 +506,14 @@ def test_pareto_plot_draws_every_ok_case_and_the_front(diverging):
     assert path == diverging / "figures" / "pareto_peak_err_x_correction_impulse.png"
     texts = [t.get_text() for t in figure.axes[0].texts]
     assert all("rotor_inertia=[" in t and "position_gain=" in t for t in texts)
-    assert "12 not ok, not shown" in figure.axes[0].get_title()
+    assert "16 not ok, not shown" in figure.axes[0].get_title()
 
 
 def test_pareto_infeasible_and_bad_input(diverging, tmp_path):
     base = ["pareto", diverging, "--minimize", "peak_err_x", "--minimize", "correction_impulse"]
     result = invoke(*base, "--subject-to", "peak_err_x < 0")
     assert result.exit_code == 1
-    assert "INFEASIBLE: none of the 12 ok case(s) meets peak_err_x < 0" in result.output
+    assert "INFEASIBLE: none of the 16 ok case(s) meets peak_err_x < 0" in result.output
     result = invoke("pareto", diverging, "--minimize", "peak_err_x")
     assert result.exit_code == 2 and "a front needs two or more objectives" in result.output
     result = invoke(*base, "--out", tmp_path / "front.xlsx")
@@ -542,3 +542,94 @@ def test_new_commands_are_documented_with_an_example():
         result = invoke(name, "--help")
         assert result.exit_code == 0
         assert f"Example: impulse-sweep {name} results/paper" in " ".join(result.output.split())
+
+
+# --- contour --bound: the paper's "upper bound error zone" -----------------------------------
+
+SLICE = ["damping.K=1.9", "controller.rotor_inertia=[1.0, 0.6, 0.1]"]
+AXES = {"x": "controller.position_gain", "y": "simulation.sampling_time"}
+
+
+def zone_contains(zone, points) -> np.ndarray:
+    """Whether each point lies inside the hatched paths of a contourf set."""
+    inside = np.zeros(len(points), dtype=bool)
+    for path in zone.get_paths():
+        if len(path.vertices):
+            inside |= path.contains_points(points)
+    return inside
+
+
+@pytest.mark.parametrize("text", ["correction_impulse <= 13.05", "peak_err_x > 0.005"])
+def test_contour_bound_hatches_the_violated_zone_and_stars_the_optimum(diverging, text):
+    from impulse_sweep.figures import contour_grid, plot_contour
+    from impulse_sweep.results import parse_constraint
+
+    results = load_results(diverging)
+    grid = contour_grid(results, "peak_err_x", where=SLICE, bounds=[text], **AXES)
+    cases = results.cases
+    first = cases["controller_rotor_inertia"].map(lambda v: list(v) == [1.0, 0.6, 0.1])
+    part = cases[(cases["damping_K"] == 1.9) & first]
+    bound = parse_constraint(text)
+    (zone,) = grid.bounds
+    values = part.pivot(index="simulation_sampling_time", columns="controller_position_gain",
+                        values=bound.column)  # fmt: skip
+    assert_array_equal(zone.values, values.to_numpy())
+    expected = naive_best(part, "peak_err_x", "minimize", [(bound.column, bound.op, bound.bound)])
+    assert (grid.optimum.feasible, grid.optimum.case_id) == expected
+
+    plot = plot_contour(grid)
+    (hatched,) = plot.zones
+    assert hatched.hatches == ["///"]
+    low, high = hatched.levels
+    assert (low if bound.op in ("<=", "<") else high) == bound.bound
+    (line,) = plot.bound_lines
+    assert list(line.levels) == [bound.bound]
+    star = plot.optimum
+    row = cases.set_index("case_id").loc[expected[1]]
+    assert star.get_marker() == "*"
+    assert_allclose(np.array(star.get_data()).ravel(),
+                    [row["controller_position_gain"], row["simulation_sampling_time"]])
+    assert star.get_markerfacecolor() == "gold"  # filled: feasible
+    legend = [t.get_text() for t in plot.ax.get_legend().get_texts()]
+    assert legend[:2] == [f"violates {bound}", f"bound {bound}"]
+    assert legend[2].startswith("optimum:") and f"(case {expected[1]})" in legend[2]
+    # Cell centres whose four corners all violate are hatched; those whose corners all hold
+    # are not.
+    v = zone.values
+    corners = np.stack([v[:-1, :-1], v[1:, :-1], v[:-1, 1:], v[1:, 1:]])
+    bad = (corners > bound.bound) if bound.op in ("<=", "<") else (corners < bound.bound)
+    cx, cy = (grid.x[:-1] + grid.x[1:]) / 2, (grid.y[:-1] + grid.y[1:]) / 2
+    centres = np.array([(x, y) for y in cy for x in cx])
+    inside = zone_contains(hatched, centres).reshape(len(cy), len(cx))
+    assert bad.all(axis=0).any()  # some cell is wholly in the zone
+    assert inside[bad.all(axis=0)].all()
+    assert not inside[(~bad).all(axis=0)].any()
+
+
+def test_contour_bound_when_nothing_is_feasible(diverging, tmp_path):
+    from impulse_sweep.figures import contour_grid, plot_contour
+
+    results = load_results(diverging)
+    grid = contour_grid(results, "peak_err_x", where=SLICE, bounds=["correction_impulse < 1"],
+                        **AXES)  # fmt: skip
+    assert not grid.optimum.feasible
+    plot = plot_contour(grid)
+    assert plot.optimum.get_markerfacecolor() == "none"  # hollow: not a solution
+    assert plot.ax.get_legend().get_texts()[-1].get_text().startswith("least infeasible")
+    assert not any(len(s) for s in plot.bound_lines[0].allsegs[0])  # the bound is off the plot
+
+
+def test_contour_bound_cli(diverging, tmp_path):
+    args = ["contour", diverging, "--metric", "peak_err_x", "--x", AXES["x"], "--y", AXES["y"],
+            *[a for w in SLICE for a in ("--where", w)]]  # fmt: skip
+    result = invoke(*args, "--bound", "correction_impulse <= 13.1", "--bound", "peak_err_y<0.1")
+    assert result.exit_code == 0, result.output
+    name = ("contour_peak_err_x_damping_K=1.9_controller_rotor_inertia=-1-0.6-0.1-"
+            "_correction_impulse-le-13.1_peak_err_y-lt-0.1.png")  # fmt: skip
+    assert result.output.strip().endswith(name)
+    assert (diverging / "figures" / name).read_bytes().startswith(b"\x89PNG")
+    result = invoke(*args, "--bound", "correction_impulse <== 1")
+    assert result.exit_code == 2
+    assert "--bound 'correction_impulse <== 1': the bound '= 1' is not a number" in result.output
+    result = invoke(*args, "--bound", "nope <= 1")
+    assert result.exit_code == 2 and "--bound 'nope <= 1': column 'nope'" in result.output
