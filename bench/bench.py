@@ -1,7 +1,7 @@
 """Benchmark of impulse-sweep (issue 5, section 1): the four groups of figures, on this machine.
 
     python bench/bench.py [--quick] [--repeat N] [--settle SECONDS] [--json FILE] [--jobs 2]
-                          [--baseline REV [--rounds 3]]
+                          [--baseline REV [--rounds 3]] [--pareto]
 
 1. ns per dynamics evaluation: `core.dynamics.joint_accelerations` (sin/cos of the link angles,
    M, h, g, tip-force load and the closed-form 3x3 solve) called from a jitted loop over 4,096
@@ -57,6 +57,11 @@
    (NUMBA_NUM_THREADS=1) that times `--rounds` x 40 calls (20 with --quick) on request; the
    sweeps of group 3 (10,000 and 100,000 cases; 10,000 with --quick); and group 4's warm run.
    The case and sweep configs are the working tree's, for both versions.
+6. The Pareto front and the best case at scale (`bench_pareto`, also alone with `--pareto`):
+   10^6 random rows (uniform objectives rounded to 1e-4, so with ties; 1 % of them diverged,
+   their metrics NaN). `results.pareto_mask` on the (n, 2) array of two objectives (the one
+   sort) and on three; `results.pareto_front` on the DataFrame (the ok rows, the front, sorted)
+   and `results.best` with one constraint, each the best of 3 in this process.
 
 Engine internals: groups 1-2 call the engine's internals directly (joint_accelerations,
 accelerations_lanes, simulate, simulate_many, the flat parameter rows of core/layout). Where one
@@ -1024,6 +1029,66 @@ def print_paper(p: dict) -> None:
        warm["numba_cache_writes"] + start["numba_cache_writes"]), flush=True)  # fmt: skip
 
 
+PARETO_ROWS = 1_000_000
+
+
+def bench_pareto(rows: int = PARETO_ROWS, repeats: int = 3, seed: int = 9) -> dict:
+    """Group 6: seconds for the Pareto front and the best case of `rows` random cases."""
+    import pandas as pd
+
+    from impulse_sweep.results import Constraint, Objective, best, pareto_front, pareto_mask
+
+    rng = np.random.default_rng(seed)
+    keys = rng.random((rows, 3)).round(4)
+    status = np.where(rng.random(rows) < 0.01, "diverged", "ok")
+    frame = pd.DataFrame({
+        "case_id": rng.permutation(rows), "status": status,
+        "peak_err_x": np.where(status == "ok", keys[:, 0], np.nan),
+        "correction_impulse": np.where(status == "ok", keys[:, 1], np.nan),
+        "peak_err_y": np.where(status == "ok", keys[:, 2], np.nan),
+    })  # fmt: skip
+    objectives = [Objective("peak_err_x"), Objective("correction_impulse")]
+    limit = [Constraint("peak_err_y", "<=", 0.5)]
+
+    background = []
+
+    def timed(fn) -> tuple[float, object]:
+        settle()
+        times, out = [], None
+        with Background() as bg:
+            for _ in range(repeats):
+                start = time.perf_counter()
+                out = fn()
+                times.append(time.perf_counter() - start)
+        background.append(bg.cores)
+        return min(times), out
+
+    mask2_s, mask2 = timed(lambda: pareto_mask(keys[:, :2]))
+    mask3_s, mask3 = timed(lambda: pareto_mask(keys))
+    front_s, front = timed(lambda: pareto_front(frame, objectives, limit))
+    best_s, _ = timed(lambda: best(frame, objectives[0], limit))
+    return {
+        "rows": rows, "repeats": repeats,
+        "pareto_mask_2_s": mask2_s, "front_2_points": int(mask2.sum()),
+        "pareto_mask_3_s": mask3_s, "front_3_points": int(mask3.sum()),
+        "pareto_front_frame_s": front_s, "front_frame_points": len(front.front),
+        "best_frame_s": best_s, "background_cores": max(background),
+    }  # fmt: skip
+
+
+def print_pareto(p: dict) -> None:
+    title = f"6. Pareto front and best of {p['rows']:,} random cases (best of {p['repeats']})"
+    print(table(title, [
+        ("pareto_mask, 2 objectives (one sort)",
+         f"{p['pareto_mask_2_s']:6.3f} s  ({p['front_2_points']} on the front)"),
+        ("pareto_mask, 3 objectives",
+         f"{p['pareto_mask_3_s']:6.3f} s  ({p['front_3_points']} on the front)"),
+        ("pareto_front of the DataFrame, 2 objectives, 1 constraint",
+         f"{p['pareto_front_frame_s']:6.3f} s  ({p['front_frame_points']} on the front)"),
+        ("best of the DataFrame, 1 constraint", f"{p['best_frame_s']:6.3f} s"),
+    ], [p["background_cores"]]), flush=True)  # fmt: skip
+
+
 def snapshot_and_reexec(argv: list[str], baseline: str | None) -> None:
     """Copy impulse_sweep/ to a temporary directory and re-run this script against the copy;
     with a baseline, export that commit's impulse_sweep/ beside it first."""
@@ -1054,6 +1119,10 @@ def snapshot_and_reexec(argv: list[str], baseline: str | None) -> None:
     os.execve(sys.executable, [sys.executable, str(Path(__file__).resolve()), *argv], env)
 
 
+class _Done(Exception):
+    """Raised to skip the remaining groups (--pareto)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -1074,6 +1143,7 @@ def main(argv: list[str] | None = None) -> int:
         help="rounds of the baseline comparison (baseline, current each round; best kept) [3]",
     )
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # see Worker
+    parser.add_argument("--pareto", action="store_true", help="only group 6 (Pareto, best)")
     parser.add_argument(
         "--settle", type=float, default=0.0, metavar="SECONDS",
         help="before each measurement, wait up to this long for other processes to go quiet",
@@ -1099,6 +1169,10 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     try:
+        if args.pareto:
+            results["pareto"] = bench_pareto()
+            print_pareto(results["pareto"])
+            raise _Done
         all60, paper = paper_params()
         results["dynamics"] = bench_dynamics(None if paper is None else paper[0])
         print_dynamics(results["dynamics"])
@@ -1119,6 +1193,8 @@ def main(argv: list[str] | None = None) -> int:
         print_sweeps(results["sweeps"])
         results["paper"] = {"cold": cold, "warm": bench_paper_warm(work, env)}
         print_paper(results["paper"])
+        results["pareto"] = bench_pareto()
+        print_pareto(results["pareto"])
         if args.baseline:
             compared = (10_000,) if args.quick else SWEEP_SIZES[1:]
             calls = 20 if args.quick else 40
@@ -1131,6 +1207,8 @@ def main(argv: list[str] | None = None) -> int:
                 b["markdown"] = baseline_markdown(b, m["commit"])
                 results["baseline"] = b
                 print_baseline(b, m["commit"])
+    except _Done:
+        pass
     except CommandFailed as error:
         sys.exit(str(error))
     finally:
