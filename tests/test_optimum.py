@@ -486,12 +486,13 @@ def test_pareto_cli_out_and_plot(diverging, tmp_path):
 
 
 def test_pareto_plot_draws_every_ok_case_and_the_front(diverging):
-    from impulse_sweep.figures import front_figure, plot_front, point_labels
+    from impulse_sweep.figures import front_figure, plot_front
 
     results = load_results(diverging)
     front = pareto_cases(results, minimize=["peak_err_x", "correction_impulse"],
                          subject_to=["peak_err_y <= 0.02"])  # fmt: skip
-    plot = plot_front(front, point_labels(front.front, {"controller_position_gain": "lambda"}))
+    names = {"controller_position_gain": "lambda"}
+    plot = plot_front(front, names, direct_labels=100, zoom=False)
     feasible = front.candidates[front.candidates["feasible"]]
     assert_allclose(plot.cases.get_offsets(), feasible[["peak_err_x", "correction_impulse"]])
     violating = front.candidates[~front.candidates["feasible"]]
@@ -502,11 +503,44 @@ def test_pareto_plot_draws_every_ok_case_and_the_front(diverging):
     assert [a.get_text() for a in plot.labels] == [
         f"lambda={v:g}" for v in front.front["controller_position_gain"]
     ]
+    assert plot.key is None
+    # Many points: numbered, with a key table; 2 of them at most here, both ends.
+    numbered = plot_front(front, names, direct_labels=0, max_labels=2)
+    n = len(front.front)
+    assert n >= 3 and numbered.labelled == [0, n - 1]
+    assert [a.get_text() for a in numbered.labels] == ["1", "2"]
+    key = numbered.key.get_text().splitlines()
+    assert key[0] == f"front points (2 of {n} shown)" and key[2].split() == ["#", "lambda"]
+    gains = front.front["controller_position_gain"]
+    assert [line.split() for line in key[3:]] == [["1", f"{gains.iloc[0]:g}"],
+                                                  ["2", f"{gains.iloc[-1]:g}"]]  # fmt: skip
+    # The view frames the front: every front point inside it.
+    zoomed = plot_front(front)
+    (x0, x1), (y0, y1) = zoomed.ax.get_xlim(), zoomed.ax.get_ylim()
+    assert front.front["peak_err_x"].between(x0, x1).all()
+    assert front.front["correction_impulse"].between(y0, y1).all()
+
     path, figure = front_figure(results, front)
     assert path == diverging / "figures" / "pareto_peak_err_x_correction_impulse.png"
-    texts = [t.get_text() for t in figure.axes[0].texts]
-    assert all("rotor_inertia=[" in t and "position_gain=" in t for t in texts)
-    assert "16 not ok, not shown" in figure.axes[0].get_title()
+    shown = " ".join(t.get_text() for t in figure.axes[0].texts)
+    assert "rotor_inertia" in shown and "position_gain" in shown
+    assert "16 not ok, not shown" in figure.get_suptitle()
+
+
+def test_pareto_plot_uses_a_log_axis_for_a_front_over_decades():
+    from impulse_sweep.figures import plot_front
+
+    frame = pd.DataFrame({
+        "case_id": range(5), "status": "ok", "err": [1e-4, 1e-3, 1e-2, 1e-1, 2e-1],
+        "impulse": [5.0, 4.0, 3.0, 2.0, 9.0],
+    })  # fmt: skip
+    front = pareto_front(frame, [Objective("err"), Objective("impulse")])
+    assert sorted(front.front["case_id"]) == [0, 1, 2, 3]
+    plot = plot_front(front)
+    assert (plot.ax.get_xscale(), plot.ax.get_yscale()) == ("log", "linear")
+    assert plot.ax.get_ylim()[1] < 9.0  # the far dominated case is outside the view ...
+    assert "1 outside the view" in plot.ax.get_legend().get_texts()[0].get_text()  # ... counted
+    assert plot_front(front, log=(False, False), zoom=False).ax.get_xscale() == "linear"
 
 
 def test_pareto_infeasible_and_bad_input(diverging, tmp_path):

@@ -40,6 +40,7 @@ from .front import (
     front_figure,
     front_table,
     front_title,
+    key_table,
     plot_front,
     point_labels,
 )
@@ -94,6 +95,7 @@ __all__ = [
     "front_figure",
     "front_table",
     "front_title",
+    "key_table",
     "new_figure",
     "plot_contour",
     "plot_front",

@@ -2,7 +2,8 @@
 
 `plot_front` draws a `results.Front` over its first two objectives: every competing case
 faint (those violating a constraint as crosses), the front joined in order of the first
-objective and highlighted, its points labelled by their swept parameters. `front_figure` is
+objective and highlighted, its points labelled by their swept parameters (a few beside the
+points, more numbered with a key), the view framing the front. `front_figure` is
 the figure of the command with its file, `front_table` the front as the command prints it.
 """
 
@@ -18,7 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.collections import PathCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.text import Annotation
+from matplotlib.text import Annotation, Text
 
 from ..results import (
     Front,
@@ -43,6 +44,7 @@ class FrontPlot:
     front: Line2D  # the front's points, joined when there are two objectives
     labels: list[Annotation]  # one per labelled front point
     labelled: list[int]  # the positions in front.front of the labelled points
+    key: Text | None = None  # the numbered labels beside the plot, for a front of many points
 
 
 def point_labels(frame: pd.DataFrame, names: dict[str, str]) -> list[str]:
@@ -53,13 +55,35 @@ def point_labels(frame: pd.DataFrame, names: dict[str, str]) -> list[str]:
     ]
 
 
+def key_table(frame: pd.DataFrame, names: dict[str, str], rows: Sequence[int]) -> str:
+    """The rows `rows` of `frame` as an aligned text table numbered 1, 2, ..., its header the
+    short names of `names`: the key of a numbered front."""
+    cells = [["#", *names.values()]]
+    cells += [
+        [str(k), *(format_value(frame[c].iloc[i]) for c in names)]
+        for k, i in enumerate(rows, start=1)
+    ]
+    widths = [max(len(r[j]) for r in cells) for j in range(len(cells[0]))]
+    return "\n".join("  ".join(v.rjust(w) for v, w in zip(r, widths, strict=True)) for r in cells)
+
+
 def _label(ax: Axes, text: str, point: tuple[float, float], mid: tuple[float, float]):
-    """A label beside a point, towards the middle `mid` of the data, so that it stays inside."""
+    """A label beside a point, towards the middle `mid` of the view, so that it stays inside."""
     right, top = point[0] > mid[0], point[1] > mid[1]
     return ax.annotate(
         text, point, xytext=(-6 if right else 6, -4 if top else 4), textcoords="offset points",
         ha="right" if right else "left", va="top" if top else "bottom", fontsize=7,
         color="C3", zorder=4,
+    )  # fmt: skip
+
+
+def _number(ax: Axes, k: int, point: tuple[float, float], sense_a: str, sense_b: str):
+    """The number of a front point, beside it on the side its objectives improve towards."""
+    left, down = sense_a == "minimize", sense_b == "minimize"
+    return ax.annotate(
+        str(k), point, xytext=(-3 if left else 3, -3 if down else 3), textcoords="offset points",
+        ha="right" if left else "left", va="top" if down else "bottom", fontsize=7, color="C3",
+        zorder=4,
     )  # fmt: skip
 
 
@@ -70,34 +94,84 @@ def _spread(n: int, limit: int) -> list[int]:
     return sorted(set(np.linspace(0, n - 1, limit).round().astype(int).tolist()))
 
 
+LOG_DECADES = 1.5  # an axis is logarithmic when its front spans more decades than this
+
+
+def _is_log(front: np.ndarray, pool: np.ndarray) -> bool:
+    if len(front) < 2 or not (pool > 0).all():
+        return False
+    return bool(np.log10(front.max() / front.min()) > LOG_DECADES)
+
+
+def _view(front: np.ndarray, pool: np.ndarray, sense: str, log: bool) -> tuple[float, float]:
+    """Axis limits that frame the front: a little room on its better side, on its worse side
+    as much again as the front spans (so the nearest dominated cases show; far outliers,
+    e.g. nearly unstable cases, do not squash the front into a corner)."""
+    f = np.log10(front) if log else front.astype(float)
+    p = np.log10(pool) if log else pool.astype(float)
+    lo, hi = float(f.min()), float(f.max())
+    span = hi - lo or max(abs(hi) * 0.05, 0.3 if log else 1e-12)
+    if sense == "minimize":
+        lo, hi = min(lo - 0.1 * span, float(p.min())), min(hi + span, float(p.max()))
+    else:
+        lo, hi = max(lo - span, float(p.min())), max(hi + 0.1 * span, float(p.max()))
+    pad = 0.04 * (hi - lo or span)
+    lo, hi = lo - pad, hi + pad
+    return (10**lo, 10**hi) if log else (lo, hi)
+
+
 def plot_front(
     front: Front,
-    labels: Sequence[str] | None = None,
+    names: dict[str, str] | None = None,
     *,
     ax: Axes | None = None,
     title: str | None = None,
-    max_labels: int = 12,
+    max_labels: int = 16,
+    direct_labels: int = 5,
+    log: tuple[bool | None, bool | None] = (None, None),
+    zoom: bool = True,
 ) -> FrontPlot:
     """The first two objectives of `front`: all competing cases faint, the front highlighted.
 
-    labels : one text per row of ``front.front`` (default: none); at most `max_labels` are
-        drawn, evenly spread along the front with both ends.
+    names : the columns that label a front point, by the name shown ({column: short name});
+        None labels nothing. Up to `direct_labels` front points are labelled beside them
+        (`point_labels`); more are numbered 1, 2, ... with a key table beside the plot
+        (`key_table`; at most `max_labels` points, evenly spread with both ends).
+    log : per axis, logarithmic or not; None decides: logarithmic when the front's values are
+        positive and span more than 1.5 decades.
+    zoom : frame the front (`_view`) rather than every case; the cases left outside are
+        counted in the legend.
     With more than two objectives the front's points are not joined: projected onto two
     axes, a front of three or more objectives is no line.
     """
     if len(front.objectives) < 2:
         raise ValueError("front: needs two objectives to plot")
-    if labels is not None and len(labels) != len(front.front):
-        raise ValueError(f"labels: {len(labels)} for {len(front.front)} front points")
+    own = ax is None
     if ax is None:
-        ax = new_figure((7.0, 5.0)).add_subplot()
+        wide = names is not None and len(front.front) > direct_labels
+        ax = new_figure((9.0 if wide else 7.0, 5.0)).add_subplot()
     figure = ax.get_figure()
-    a, b = (o.column for o in front.objectives[:2])
+    (a, sense_a), (b, sense_b) = ((o.column, o.sense.value) for o in front.objectives[:2])
     pool = front.candidates
     feasible = pool["feasible"].to_numpy(bool)
+    logs = [
+        _is_log(front.front[c].to_numpy(float), pool[c].to_numpy(float)) if given is None
+        else given
+        for c, given in zip((a, b), log, strict=True)
+    ]  # fmt: skip
+    limits = None
+    outside = np.zeros(len(pool), dtype=bool)
+    if zoom and len(front.front):
+        limits = [
+            _view(front.front[c].to_numpy(float), pool[c].to_numpy(float), s, lg)
+            for c, s, lg in zip((a, b), (sense_a, sense_b), logs, strict=True)
+        ]
+        for c, (lo, hi) in zip((a, b), limits, strict=True):
+            outside |= ((pool[c] < lo) | (pool[c] > hi)).to_numpy()
+    beyond = f"; {int(outside.sum())} outside the view" if outside.any() else ""
     cases = ax.scatter(
         pool.loc[feasible, a], pool.loc[feasible, b], s=12, color="0.55", alpha=0.45,
-        linewidths=0, label=f"ok cases ({int(feasible.sum())})", zorder=1,
+        linewidths=0, label=f"ok cases ({int(feasible.sum())}{beyond})", zorder=1,
     )  # fmt: skip
     infeasible = None
     if (~feasible).any():
@@ -111,21 +185,49 @@ def plot_front(
         front.front[a], front.front[b], "-o" if joined else "o", color="C3", lw=1.6, ms=5,
         label=f"{name} ({len(front.front)})", zorder=3,
     )  # fmt: skip
-    annotations, labelled = [], []
-    if labels is not None:
-        labelled = _spread(len(front.front), max_labels)
-        mid = tuple(float(pool[c].min() + pool[c].max()) / 2 for c in (a, b))
-        for i in labelled:
+    if logs[0]:
+        ax.set_xscale("log")
+    if logs[1]:
+        ax.set_yscale("log")
+    if limits is not None:
+        ax.set_xlim(*limits[0])
+        ax.set_ylim(*limits[1])
+    annotations, labelled, key = [], [], None
+    if names is not None and len(front.front):
+        labels = point_labels(front.front, names)
+        n = len(front.front)
+        labelled = _spread(n, direct_labels if n <= direct_labels else max_labels)
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        mid = (
+            np.sqrt(x0 * x1) if logs[0] else (x0 + x1) / 2,
+            np.sqrt(y0 * y1) if logs[1] else (y0 + y1) / 2,
+        )
+        numbered = n > direct_labels
+        for k, i in enumerate(labelled, start=1):
             point = (front.front[a].iloc[i], front.front[b].iloc[i])
-            annotations.append(_label(ax, labels[i], point, mid))
-    senses = {o.column: o.sense.value for o in front.objectives}
-    ax.set_xlabel(f"{axis_label(a)}, {senses[a]}d")
-    ax.set_ylabel(f"{axis_label(b)}, {senses[b]}d")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    if title is not None:
+            if numbered:  # on the front's better side, where no case lies
+                annotations.append(_number(ax, k, point, sense_a, sense_b))
+            else:
+                annotations.append(_label(ax, labels[i], point, mid))
+        if numbered:
+            shown = "" if len(labelled) == n else f" ({len(labelled)} of {n} shown)"
+            key = ax.text(
+                1.03, 1.0, f"front points{shown}\n\n" + key_table(front.front, names, labelled),
+                transform=ax.transAxes, ha="left", va="top", fontsize=7, family="monospace",
+                color="C3",
+            )  # fmt: skip
+    ax.set_xlabel(f"{axis_label(a)}, {sense_a}d")
+    ax.set_ylabel(f"{axis_label(b)}, {sense_b}d")
+    ax.grid(alpha=0.3, which="both" if any(logs) else "major")
+    # The legend in the corner away from the front's better side, where the dominated cases are.
+    vertical = "upper" if sense_b == "minimize" else "lower"
+    ax.legend(loc=f"{vertical} {'right' if sense_a == 'minimize' else 'left'}", fontsize=8)
+    if title is not None and own:
+        figure.suptitle(title, fontsize=10)
+    elif title is not None:
         ax.set_title(title, fontsize=10)
-    return FrontPlot(figure, ax, cases, infeasible, line, annotations, labelled)
+    return FrontPlot(figure, ax, cases, infeasible, line, annotations, labelled, key)
 
 
 def front_title(results: Results, front: Front) -> str:
@@ -143,7 +245,7 @@ def front_figure(results: Results, front: Front, out: Path | None = None) -> tup
     check_figure_path(out, "plot")
     pool = front.candidates.drop(columns=["feasible", "on_front"])
     names = short_names(results, design_columns(results, pool))
-    plot = plot_front(front, point_labels(front.front, names), title=front_title(results, front))
+    plot = plot_front(front, names, title=front_title(results, front))
     a, b = (o.column for o in front.objectives[:2])
     default = results.directory / "figures" / f"pareto_{a}_{b}.png"
     return Path(out or default), plot.figure
