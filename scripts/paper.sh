@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the paper's Table 2 and Figs. 2-15 (C. Yang, impulsive torques at the joint)
-# into results/paper/: the 60-case sweep of configs/paper.yaml, its contours and table, and
+# into results/paper/: the 60-case sweep of configs/paper.yaml, its contours and table, its
+# constrained optimum and Pareto front (figs. 16-18, ours), and
 # one trajectory figure per caption, each the caption's case of configs/paper.yaml pinned with
 # --set (the sweep's case 0, K = 0 and Ts = 0.005 s, overridden) and, where a caption contrasts
 # two settings, the other one overlaid with --compare.
@@ -35,6 +36,21 @@ done
 # Table 2: K = 0, 0.1, 0.9, 1.9 at Ts = 0.005 s; and every case as CSV.
 cli table "$OUT" --format md --out "$OUT/table2.md"
 cli table "$OUT" --all --format csv --out "$OUT/table_all.csv" > /dev/null
+
+# The paper's question (Section 3.3: "minimize trajectory error with minimum total joint
+# impulse"; Table 2 picks cases 3 and 4) as commands: the least correction impulse within an
+# error bound, the "upper bound error zone" hatched on the peak-error and impulse contours with
+# the constrained optimum starred, and the Pareto front of peak x error against correction
+# impulse over the 60 cases (docs/paper-comparison.md, "The paper's question").
+BOUND='peak_err_x <= 0.2'  # any bound from 0.13 to 0.22 m picks the same cases
+cli best "$OUT" --minimize correction_impulse --subject-to "$BOUND" > "$OUT/optimum.txt"
+cli best "$OUT" --minimize correction_impulse --subject-to "$BOUND" --json > "$OUT/optimum.json"
+cli best "$OUT" --minimize peak_err_x --by simulation.sampling_time > "$OUT/best_by_Ts.txt"
+cli contour "$OUT" --metric peak_err_x --bound "$BOUND" --out "$FIG/fig16_peak_err_x_bound.png"
+cli contour "$OUT" --metric correction_impulse --bound "$BOUND" \
+    --out "$FIG/fig17_correction_impulse_bound.png"
+cli pareto "$OUT" --minimize peak_err_x --minimize correction_impulse --out "$OUT/front.csv" \
+    --plot "$FIG/fig18_pareto_error_impulse.png"
 
 plot() { cli plot "$CONFIG" "$@"; }
 TS=simulation.sampling_time
@@ -77,4 +93,18 @@ cli run configs/paper-closest.yaml --out results/paper-closest --overwrite
 cli table results/paper-closest --format md --out results/paper-closest/table2.md > /dev/null
 cli contour results/paper-closest
 
-echo "Table 2: $OUT/table2.md; figures: $FIG/; variants: results/paper-variants/ranking.md" >&2
+# A sweep with a real trade-off between error and impulse: lambda x rotor inertia x Ts.
+TRADE=results/paper-tradeoff
+cli run configs/paper-tradeoff.yaml --out "$TRADE" --overwrite
+cli pareto "$TRADE" --minimize peak_err_x --minimize correction_impulse --out "$TRADE/front.csv" \
+    --plot "$TRADE/figures/pareto_error_impulse.png"
+cli best "$TRADE" --minimize correction_impulse --subject-to 'peak_err_x <= 0.001' \
+    > "$TRADE/optimum.txt"
+cli best "$TRADE" --minimize peak_err_x --subject-to 'correction_impulse <= 59.7' \
+    --by simulation.sampling_time > "$TRADE/best_by_Ts.txt" || true  # exit 1: infeasible Ts
+cli contour "$TRADE" --metric peak_err_x --x controller.position_gain \
+    --y simulation.sampling_time --where 'controller.rotor_inertia=[1.0, 0.6, 0.1]' \
+    --bound 'correction_impulse <= 59.7' --out "$TRADE/figures/contour_peak_err_x_lambda_Ts.png"
+
+echo "Table 2: $OUT/table2.md; figures: $FIG/; variants: results/paper-variants/ranking.md;" \
+    "optimum: $OUT/optimum.txt; trade-off: $TRADE/front.csv" >&2

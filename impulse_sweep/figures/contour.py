@@ -392,6 +392,8 @@ def draw_contours(
         raise ValueError(f"axes: need {len(grids)} axes, got {len(axes)}")
     where_text = _slice_text(grids[0].pinned)
     suffix = f" [{where_text}]" if where_text else ""
+    if len(grids) == 1 and len(results.name + describe(grids[0].metric) + suffix) > 48:
+        suffix = "\n" + suffix.lstrip()  # a long slice on a line of its own
     if len(grids) == 1:
         titles = [f"{results.name}: {describe(grids[0].metric)}{suffix}"]
     else:
