@@ -264,19 +264,21 @@ def best_cases(
 
 
 def _front_of_two(keys: np.ndarray) -> np.ndarray:
-    """Non-dominated rows of (n, 2) keys (both minimized), by one lexicographic sort.
+    """Non-dominated rows of (n, 2) keys (both minimized), by one sort on the first column.
 
-    Sorted by (f1, f2), row i is dominated exactly when an earlier group (smaller f1) reaches
-    f2 <= f2_i, or its own group of equal f1 reaches f2 < f2_i; equal vectors all stay.
+    In groups of equal f1, in order of f1, row i is dominated exactly when an earlier group
+    (smaller f1) reaches f2 <= f2_i, or its own group reaches f2 < f2_i: it stays when its f2 is
+    its group's minimum and below the running minimum of all earlier groups. Equal vectors all
+    stay.
     """
     n = len(keys)
-    order = np.lexsort((keys[:, 1], keys[:, 0]))
+    order = np.argsort(keys[:, 0])
     f1, f2 = keys[order, 0], keys[order, 1]
     starts = np.flatnonzero(np.r_[True, f1[1:] != f1[:-1]])  # the first row of each f1 group
+    least = np.minimum.reduceat(f2, starts)  # each group's least f2
+    before = np.r_[np.inf, np.minimum.accumulate(least)[:-1]]  # of all smaller f1
     group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, n]))
-    running = np.minimum.accumulate(f2)
-    before = np.r_[np.inf, running[starts[1:] - 1]]  # min f2 of all smaller f1, per group
-    keep = (f2 < before[group]) & (f2 == f2[starts][group])
+    keep = (f2 < before[group]) & (f2 == least[group])
     mask = np.zeros(n, dtype=bool)
     mask[order[keep]] = True
     return mask
