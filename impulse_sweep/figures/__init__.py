@@ -5,6 +5,7 @@
 - `front`: the Pareto front of two objectives over every case.
 - `tables`: the paper's Table 2 for chosen cases, as Markdown, CSV or LaTeX.
 - `trajectory`: trajectories of one case with overlays of variants (Figs. 2-12).
+- `sensitivity`: bar charts of Sobol indices.
 - `common`: Agg figures without pyplot, and writing figure, text and table files.
 
 Plot functions take an optional ``ax=``, return their artists and have no ``**kwargs`` (an
@@ -44,6 +45,7 @@ from .front import (
     plot_front,
     point_labels,
 )
+from .sensitivity import plot_sensitivity
 from .tables import (
     PAPER_K,
     PAPER_SAMPLING_TIME,
@@ -66,6 +68,7 @@ from .trajectory import (
 )
 
 __all__ = [
+    "plot_sensitivity",
     "DPI",
     "FIGURE_FORMATS",
     "JOINT_METRICS",
