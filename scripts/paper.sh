@@ -101,7 +101,7 @@ cli pareto "$TRADE" --minimize peak_err_x --minimize correction_impulse --out "$
 cli best "$TRADE" --minimize correction_impulse --subject-to 'peak_err_x <= 0.001' \
     > "$TRADE/optimum.txt"
 cli best "$TRADE" --minimize peak_err_x --subject-to 'correction_impulse <= 59.7' \
-    --by simulation.sampling_time > "$TRADE/best_by_Ts.txt" || true  # exit 1: infeasible Ts
+    --by simulation.sampling_time > "$TRADE/best_by_Ts.txt" || true  # 1 if a Ts has none
 cli contour "$TRADE" --metric peak_err_x --x controller.position_gain \
     --y simulation.sampling_time --where 'controller.rotor_inertia=[1.0, 0.6, 0.1]' \
     --bound 'correction_impulse <= 59.7' --out "$TRADE/figures/contour_peak_err_x_lambda_Ts.png"
