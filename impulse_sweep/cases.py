@@ -12,7 +12,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Mapping
+import warnings
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -24,6 +25,7 @@ from . import params
 from .config import Config, ConfigError
 from .core import layout
 from .core.engine import path_failure
+from .errors import UnusualValueWarning
 
 MAX_CASES = 10_000_000  # larger sweeps need an explicit --max-cases
 
@@ -193,9 +195,16 @@ class CaseSpace:
         return resolve(pd.DataFrame({**columns, **flat}))
 
     def check(self, block: int = 65_536) -> None:
-        """Check every case's cross-field rules and path; ConfigError names the first failure."""
+        """Check every case's cross-field rules and path; ConfigError names the first failure.
+
+        A value outside its field's typical range is allowed, with one UnusualValueWarning
+        per field (`unusual_values`).
+        """
+        unusual: dict[str, str] = {}
         for start in range(0, self.n_cases, block):
             table = self.table(start, start + block)
+            before = set(unusual)
+            _warn(unusual_values(table, self, unusual), before)  # a slip may explain an error
             check_table(table, self, pack(table))
 
     def digest(self) -> str:
@@ -236,6 +245,7 @@ class CaseTable:
         return self.cases(np.arange(start, stop))
 
     def check(self) -> None:
+        _warn(unusual_values(self._table, self, {}))
         check_table(self._table, self, pack(self._table))
 
     def digest(self) -> str:
@@ -335,25 +345,42 @@ def case_keys(blocks: layout.Blocks) -> list[str]:
 
 
 def check_table(table: pd.DataFrame, space: CaseSpace, blocks: layout.Blocks) -> None:
-    """Cross-field rules on resolved cases; ConfigError names the field and the first case."""
+    """Cross-field rules on resolved cases; ConfigError names the field, the values with their
+    units and the first case that breaks the rule."""
 
-    def fail(mask: np.ndarray, field: str, rule: str) -> None:
+    def fail(mask: np.ndarray, field: str, rule: Callable[[int], str] | str) -> None:
         first = int(np.flatnonzero(mask)[0])
-        raise ConfigError(f"{space.source}: {field}: {rule}{_which(table, space, first)}")
+        text = rule(first) if callable(rule) else rule
+        raise ConfigError(f"{space.source}: {field}: {text}{_which(table, space, first)}")
+
+    def value(column: str, row: int, short: bool = True) -> str:  # 'length1 = 0.6 m'
+        path = params.component_path(column)
+        return params.path_quantity(path, table[column].iloc[row], short)
 
     for j in (1, 2, 3):
-        over = table[f"centroid{j}"] > table[f"length{j}"]
+        r, link, K, C = f"centroid{j}", f"length{j}", f"K{j}", f"C{j}"
+        over = table[r] > table[link]
         if over.any():
-            fail(over, f"arm.centroid{j}", "must lie on its link (0 <= centroid <= length)")
+            fail(over, f"arm.{r}", lambda i, r=r, link=link: (
+                f"{value(r, i)} lies beyond its link ({value(link, i)}); "
+                "0 <= centroid <= length"
+            ))  # fmt: skip
         if table[f"given_both{j}"].any():
-            fail(table[f"given_both{j}"], f"damping.K{j}", "K and C are both given for this joint")
+            fail(table[f"given_both{j}"], f"damping.{K}", lambda i, j=j, K=K, C=C: (
+                f"{value(K, i)} and {value(C, i)} are both given for joint {j}; give one of them"
+            ))  # fmt: skip
     short = table["t_end"] < table["duration"] * (1 - 1e-9)
     if short.any():
-        fail(short, "simulation.t_end", "must be at least trajectory.duration")
+        fail(short, "simulation.t_end", lambda i: (
+            f"{value('t_end', i)} is shorter than {value('duration', i, False)}; "
+            "it must be at least the duration"
+        ))  # fmt: skip
     ratio = table["t_end"].to_numpy(float) / table["sampling_time"].to_numpy(float)
     whole = np.abs(ratio - np.round(ratio)) <= 1e-9 * np.maximum(np.abs(ratio), 1.0)
     if not whole.all():
-        fail(~whole, "simulation.t_end", "must be a whole number of sampling_time intervals")
+        fail(~whole, "simulation.t_end", lambda i: (
+            f"{value('t_end', i)} is not a whole number of {value('sampling_time', i)} intervals"
+        ))  # fmt: skip
     path = _PATH_FIELDS
     unique = table.drop_duplicates(subset=list(path)).index.to_numpy()
     for i in unique:
@@ -366,6 +393,43 @@ def check_table(table: pd.DataFrame, space: CaseSpace, blocks: layout.Blocks) ->
                 "trajectory",
                 f"the desired path is unreachable or singular (|sin q2| < 1e-6) at t = {t:.6g} s",
             )
+
+
+def unusual_values(table: pd.DataFrame, space: CaseSource, found: dict[str, str]) -> dict:
+    """Add to `found` (field path -> message) the fields with a value outside the registry's
+    typical range (`params.Param.typical`: low <= value < high), the first case for each.
+
+    A default taken from another field (t_end from the duration) is not reported again.
+    """
+    for param in params.PARAMS:
+        if param.typical is None or param.kind != "real":
+            continue
+        low, high = param.typical
+        for j, column in enumerate(param.columns):
+            path = params.component_path(column)
+            if path in found:
+                continue
+            values = table[column].to_numpy(float)
+            odd = (values < low) | (values >= high)
+            if param.default_from:  # where the value is its default's, that field reports it
+                source = params.BY_PATH[param.default_from].columns[j]
+                odd &= values != table[source].to_numpy(float)
+            if odd.any():
+                row = int(np.flatnonzero(odd)[0])
+                unit = param.unit_of(j)
+                found[path] = (
+                    f"{space.source}: {params.path_quantity(path, values[row])} is outside the "
+                    f"typical range {params.quantity(low, '')} to {params.quantity(high, unit)}; "
+                    "a unit slip? (allowed, but check it)"
+                    f"{_which(table, space, row)}"
+                )
+    return found
+
+
+def _warn(found: dict[str, str], before: set[str] = frozenset()) -> None:
+    for path, message in found.items():
+        if path not in before:
+            warnings.warn(UnusualValueWarning(message, path), stacklevel=3)
 
 
 # The columns the desired motion depends on: the task, the link lengths (IK) and the samples.

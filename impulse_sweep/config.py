@@ -28,7 +28,7 @@ from pydantic import (
 
 from . import params
 from .arm import PRESETS
-from .errors import ConfigError
+from .errors import ConfigError, did_you_mean
 
 
 def _broadcast(n: int):
@@ -86,7 +86,9 @@ class _ArmChecks(Section):
     def _centroid_on_link(self) -> Section:
         for j, (r, link) in enumerate(zip(self.centroid, self.length, strict=True), start=1):
             if r > link:
-                raise ValueError(f"centroid{j} = {r} lies beyond its link (length{j} = {link})")
+                raise ValueError(
+                    f"centroid{j} = {r:g} m lies beyond its link (length{j} = {link:g} m)"
+                )
         return self
 
 
@@ -96,7 +98,10 @@ class _DampingChecks(Section):
         for j in range(3):
             if self.K is not None and self.C is not None:
                 if self.K[j] is not None and self.C[j] is not None:
-                    raise ValueError(f"joint {j + 1} has both K and C; give one of them")
+                    raise ValueError(
+                        f"K{j + 1} = {self.K[j]:g} 1/s and C{j + 1} = {self.C[j]:g} N m s/rad "
+                        f"are both given for joint {j + 1}; give one of them"
+                    )
         return self
 
 
@@ -182,11 +187,29 @@ def split_path(path: str) -> tuple[str, int | None]:
     """
     found = params.split_path(path)
     if found is None:
-        raise ConfigError(
-            f"unknown path {path!r}; allowed: {', '.join(VECTOR_SIZES)} "
-            "(vectors also take a component suffix 1..3, e.g. damping.K3)"
-        )
+        raise ConfigError(unknown_path(path))
     return found[0].path, found[1]
+
+
+def unknown_path(path: str) -> str:
+    """Why `path` is not a leaf: the closest leaf, and the leaves of its section."""
+    base = path.rstrip("0123456789")
+    if base != path and base in params.BY_PATH:
+        size = params.BY_PATH[base].size
+        parts = f"components 1..{size}" if size else "no components (a scalar)"
+        return f"unknown path {path!r}: {base} has {parts}"
+    components = [params.component_path(c) for p in params.PARAMS if p.size for c in p.columns]
+    hint = did_you_mean(path, [*params.BY_PATH, *components])
+    section = path.split(".")[0]
+    if section in params.SECTIONS:
+        leaves = [p.name for p in params.PARAMS if p.section == section]
+        listing = f"{section} has: {', '.join(leaves)}"
+    else:
+        listing = f"the sections are: {', '.join(params.SECTIONS)}"
+    return (
+        f"unknown path {path!r};{hint} {listing} "
+        "(vectors also take a component suffix 1..3, e.g. damping.K3)"
+    )
 
 
 # Errors that only say the input is not some other member of a union (arm: a preset string
@@ -205,11 +228,78 @@ def format_validation_error(error: ValidationError, source: str, prefix: str = "
         where = ".".join(p for p in (prefix, loc) if p) or "(top level)"
         message = item["msg"].removeprefix("Value error, ")
         if item["type"] == "extra_forbidden":
-            message = "unknown key"
+            message = _unknown_key(loc)
+        elif item["type"] in _BOUNDS and params.split_path(loc) is not None:
+            message = _out_of_range(loc, item)
+        elif item["type"] in _SHAPES and _vector(loc) is not None:
+            message = f"{_vector(loc)} (got {item['input']!r})"
+        elif item["type"] in _TYPES:
+            message = f"{_TYPES[item['type']]} (got {item['input']!r})"
         elif "input" in item and item["type"] != "missing" and not isinstance(item["input"], dict):
             message += f" (got {item['input']!r})"
         lines.append(f"{source}: {where}: {message}")
     return "\n".join(dict.fromkeys(lines))
+
+
+_BOUNDS = {
+    "greater_than": "greater than",
+    "greater_than_equal": "greater than or equal to",
+    "less_than": "less than",
+    "less_than_equal": "less than or equal to",
+}
+_SHAPES = {"list_type", "too_short", "too_long"}
+_TYPES = {
+    "float_type": "must be a number",
+    "float_parsing": "must be a number",
+    "bool_type": "must be a boolean, true or false",
+}
+
+
+def _out_of_range(loc: str, item: dict) -> str:
+    """'must be greater than 0 s (got -0.01 s)': the bound and the value with their unit."""
+    param, component = params.split_path(loc)
+    unit = param.unit_of(component or 0)
+    bound = next(iter(item.get("ctx", {}).values()), None)
+    return (
+        f"must be {_BOUNDS[item['type']]} {params.quantity(bound, unit)} "
+        f"(got {params.quantity(item['input'], unit)})"
+    )
+
+
+def _vector(loc: str) -> str | None:
+    """What a vector leaf takes ('must be a number or a list of 3 numbers'); None if no vector."""
+    found = params.split_path(loc)
+    if found is None or found[1] is not None or not found[0].size:
+        return None
+    param = found[0]
+    shape = f"a list of {param.size} numbers"
+    text = f"must be a number or {shape}" if param.broadcast else f"must be {shape}"
+    return text + (" (entries may be null)" if param.nullable else "")
+
+
+def _allowed_keys(parent: str) -> list[str]:
+    """The keys a mapping at `parent` ('' for the top level, 'simulation', 'sweep') takes."""
+    if not parent:
+        return list(Config.model_fields)
+    if parent in params.SECTIONS:
+        return [p.name for p in params.PARAMS if p.section == parent]
+    if parent == "sweep":
+        return list(Sweep.model_fields)
+    if parent.startswith(SWEEP_GROUPS):
+        return ["linspace", "logspace", "range"]
+    return []
+
+
+def _unknown_key(loc: str) -> str:
+    """'unknown key; did you mean max_step? simulation takes: sampling_time, t_end, max_step'."""
+    parent, _, key = loc.rpartition(".")
+    allowed = _allowed_keys(parent)
+    if not allowed:
+        return "unknown key"
+    hint = did_you_mean(key, allowed)
+    if parent.startswith(SWEEP_GROUPS):  # sweep.grid.damping.K.x: the axis path has dots
+        return f"unknown key;{hint} an axis is a list or one of {', '.join(allowed)}"
+    return f"unknown key;{hint} {parent or 'the top level'} takes: {', '.join(allowed)}"
 
 
 def _location(loc: tuple) -> str:
@@ -398,7 +488,10 @@ def axis_length(spec: Any, where: str) -> int:
         a, b, step = spec.range
         count = (b - a) / step if step != 0 else -1.0
         if count < 0:
-            raise ConfigError(f"{where}: range [a, b, step] needs a step that goes from a to b")
+            raise ConfigError(
+                f"{where}: range [a, b, step] = {params.quantity(spec.range, '')} needs a step "
+                "that goes from a to b"
+            )
         if not math.isfinite(count) or count > 1e15:
             raise ConfigError(f"{where}: range [a, b, step] has more than 10^15 points")
         return math.floor(count + 1e-9) + 1

@@ -54,7 +54,9 @@ class Param:
         component (the rotor inertia of eq. 20 defaults to the link inertias).
     kind : "real", "bool" or a StrEnum of the allowed strings.
     low, high : the allowed closed range; `low_open` makes the low end exclusive (> low).
-    typical : (low, high) of physically plausible values; outside, a warning (likely unit slip).
+    typical : (low, high): physically plausible values are low <= value < high; a value
+        outside is accepted with a warning (a likely unit slip: 5 s typed for 5 ms). The
+        high end is where the slip begins (a sampling time of 0.5 s, a mass of 1000 kg).
     block, fields : the kernel block (`impulse_sweep.core.layout`) and its field per component
         that the packed value goes to; "" when the kernel reads a derived field instead.
     broadcast : a vector that also takes one number for all components.
@@ -259,3 +261,108 @@ def docs_table() -> str:
             f"| {p.description} |"
         )
     return "\n".join(rows)
+
+
+# --- Outputs beside the parameters ---------------------------------------------------------
+# Units and one-line descriptions of the columns the engine computes (`core.layout`'s
+# METRIC_NAMES and TRAJECTORY_COLUMNS; a test keeps the names equal) and of the bookkeeping
+# columns of cases.parquet. With PARAMS, the one source of every column's unit and
+# description: the Parquet field metadata (`impulse_sweep.outputs`), labels and messages.
+
+
+def _per_joint(name: str, unit: str, text: str) -> dict[str, tuple[str, str]]:
+    return {f"{name}{j}": (unit, text.format(j=j)) for j in (1, 2, 3)}
+
+
+METRICS: dict[str, tuple[str, str]] = {
+    **{
+        f"{kind}_err_{axis}": (unit, how.format(f"|{axis}_d - {axis}|") + f" (tip {label} error)")
+        for kind, how in (("peak", "largest {} over the samples"), ("final", "{} at the end"),
+                          ("rms", "root mean square of {} over the samples"))
+        for axis, label, unit in (("x", "x", "m"), ("y", "y", "m"), ("phi", "orientation", "rad"))
+    },
+    **_per_joint("correction_impulse", "N m s",
+                 "correction impulse of joint {j}: sum over the samples of |J| (eq. 20)"),
+    "correction_impulse": ("N m s", "correction impulse summed over the three joints"),
+    **_per_joint("feedforward_impulse", "N m s",
+                 "feedforward impulse of joint {j}: sum over the samples of |tau_ff| Ts (eq. 16)"),
+    "feedforward_impulse": ("N m s", "feedforward impulse summed over the three joints"),
+    "total_impulse": ("N m s", "correction plus feedforward impulse"),
+    "impulse_ratio": ("", "correction impulse / total impulse (Table 2)"),
+}  # fmt: skip
+SIGNALS: dict[str, tuple[str, str]] = {
+    "t": ("s", "time of the sample"),
+    "x": ("m", "tip x"), "y": ("m", "tip y"), "phi": ("rad", "tip orientation phi"),
+    "x_des": ("m", "desired tip x"), "y_des": ("m", "desired tip y"),
+    "phi_des": ("rad", "desired tip orientation"),
+    **_per_joint("q", "rad", "joint {j} angle"),
+    **_per_joint("q_des", "rad", "desired joint {j} angle"),
+    **_per_joint("qd", "rad/s", "joint {j} rate"),
+    **_per_joint("qd_des", "rad/s", "desired joint {j} rate"),
+    **_per_joint("tau_ff", "N m", "feedforward torque of joint {j} over the interval (eq. 16)"),
+    **_per_joint("impulse", "N m s", "correction impulse J of joint {j} at the sample (eq. 20)"),
+}  # fmt: skip
+BOOKKEEPING: dict[str, tuple[str, str]] = {
+    "case_id": ("", "case number in the sweep's expansion order"),
+    "case_key": ("", "hash of the case's kernel inputs, the same on every machine"),
+    "status": ("", "ok, diverged (a joint rate beyond 1e3 rad/s, metrics NaN) or error"),
+    "message": ("", "the error of a case whose status is error"),
+    "wall_time_s": ("s", "computing time per case, averaged over its chunk"),
+}
+
+
+def column_info(column: str) -> tuple[str, str] | None:
+    """(unit, description) of a cases.parquet or trajectory column; None when unknown.
+
+    Resolved columns ('K3', 'sampling_time') come from their registry row; a swept column
+    ('damping_K', 'damping_K3': the axis value as written) from the row of its path.
+    """
+    for table in (METRICS, SIGNALS, BOOKKEEPING):
+        if column in table:
+            return table[column]
+    if column in BY_COLUMN:  # resolved: defaults and K / C filled in
+        param = BY_COLUMN[column]
+        component = param.columns.index(column) if param.size else 0
+        return param.unit_of(component), re.sub(r" \(null where .*\)$", "", param.description)
+    found = split_path(column.replace("_", ".", 1))  # a swept column: its path, . -> _
+    if found is None:
+        return None
+    param, component = found
+    suffix = "" if component is None else str(component + 1)
+    unit = param.unit if component is None else param.unit_of(component)
+    return unit, f"swept axis {param.path}{suffix}: {param.description}"
+
+
+def _text(value: Any) -> str:
+    if hasattr(value, "tolist"):  # a numpy scalar or array
+        value = value.tolist()
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_text(v) for v in value) + "]"
+    try:
+        return f"{float(value):g}"
+    except (TypeError, ValueError):
+        return str(value)
+
+
+def quantity(value: Any, unit: str) -> str:
+    """'2 s', '0.7 m', '[0, 1] 1/s'; a value without its unit when dimensionless."""
+    text = _text(value)
+    return f"{text} {unit}" if unit and not isinstance(value, str | bool) else text
+
+
+def path_quantity(path: str, value: Any, short: bool = False) -> str:
+    """'simulation.t_end', 2.0 -> 'simulation.t_end = 2 s' ('t_end = 2 s' when `short`)."""
+    found = split_path(path)
+    if found is None:
+        return f"{path} = {quantity(value, '')}"
+    param, component = found
+    suffix = "" if component is None else str(component + 1)
+    unit = param.unit if component is None else param.unit_of(component)
+    if ", " in unit:
+        unit = ""  # mixed units ('m, m, deg'): the value alone
+    name = f"{param.name}{suffix}" if short else f"{param.path}{suffix}"
+    return f"{name} = {quantity(value, unit)}"

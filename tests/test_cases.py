@@ -279,7 +279,8 @@ def test_set_overrides_the_base_config_before_expansion(tmp_path):
     ],
 )
 def test_K_and_C_for_one_joint_is_an_error(sections, sweep, field):
-    with pytest.raises(ConfigError, match=rf"t\.yaml.*{field}.*(both K and C|K and C are both)"):
+    values = r"K\d = \S+ 1/s and C\d = \S+ N m s/rad are both given"  # values with units
+    with pytest.raises(ConfigError, match=rf"t\.yaml.*{field}.*{values}"):
         space_of(sweep, **sections)
 
 

@@ -91,7 +91,7 @@ def test_a_bad_vector_entry_is_named_as_its_component(tmp_path):
     path.write_text(PAPER.read_text().replace("arm: yang3r", f"arm: {arm}"))
     with pytest.raises(config.ConfigError) as error:
         config.load(path)
-    assert "arm.inertia3: Input should be greater than 0" in str(error.value)
+    assert "arm.inertia3: must be greater than 0 kg m^2 (got -0.1 kg m^2)" in str(error.value)
     assert "valid string" not in str(error.value)  # not the preset alternative of the union
 
 
