@@ -36,7 +36,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import yaml
 
-from . import params
+from . import outputs, params
 from .cases import CaseSource, case_keys, pack
 from .core import layout
 from .core.engine import simulate_many
@@ -47,6 +47,7 @@ MANIFEST_FILE = "manifest.json"
 CONFIG_FILE = "config.yaml"
 PARTS_DIR = "parts"
 LOCK_FILE = ".lock"
+FIGURES_DIR = "figures"  # where figures of the results go by default
 STATUS_NAMES = {layout.STATUS_OK: "ok", layout.STATUS_DIVERGED: "diverged"}
 # Resolved per-case parameters written beside the swept columns (the registry's `recorded`).
 PARAMETER_COLUMNS = tuple(c for p in params.PARAMS if p.recorded for c in p.columns)
@@ -55,6 +56,8 @@ Kernel = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 # in the calling process: starting workers (Python, Numba's cache) costs about that much.
 SECONDS_PER_STEP = 1.2e-7  # one RK4 step of a case, all included (`make bench`: 117 ns)
 IN_PROCESS_SECONDS = 2.0
+# In the calling process, progress is reported every PROGRESS_SLICE cases within a chunk.
+PROGRESS_SLICE = 256
 
 
 class Backend(StrEnum):
@@ -71,6 +74,8 @@ class RunSummary:
     computed: int  # cases computed by this invocation (the rest were resumed)
     counts: dict[str, int] = field(default_factory=dict)
     seconds: float = 0.0
+    untouched: bool = False  # the directory already held these results, complete: no write
+    removed: list[str] = field(default_factory=list)  # made from the old results ('figures/')
 
     @property
     def errored(self) -> int:
@@ -88,12 +93,25 @@ def default_chunk_size(n_cases: int, jobs: int) -> int:
     return int(min(4096, max(256, math.ceil(n_cases / (4 * jobs)))))
 
 
-def run_chunk(space: CaseSource, case_id: np.ndarray, kernel: Kernel | None = None) -> pd.DataFrame:
+def run_chunk(
+    space: CaseSource,
+    case_id: np.ndarray,
+    kernel: Kernel | None = None,
+    report: Callable[[int], None] | None = None,
+) -> pd.DataFrame:
     """Simulate the given cases; a case whose kernel raises is recorded as status 'error'.
 
     kernel None is the engine's `simulate_many`, looked up here rather than passed, because a
     pickled Numba dispatcher is rebuilt (and recompiled) in every worker that receives it.
+    With `report`, the cases run PROGRESS_SLICE at a time and report(n) follows each slice.
     """
+    if report is not None:
+        frames = []
+        for start in range(0, len(case_id), PROGRESS_SLICE):
+            frames.append(run_chunk(space, case_id[start : start + PROGRESS_SLICE], kernel))
+            if start + PROGRESS_SLICE < len(case_id):  # the last one is the chunk's own
+                report(len(frames[-1]))
+        return frames[0] if len(frames) == 1 else pd.concat(frames, ignore_index=True)
     kernel = kernel or simulate_many
     table = space.cases(case_id)
     blocks = pack(table)
@@ -142,7 +160,8 @@ def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
 
 
 def write_parquet(frame: pd.DataFrame, path: Path) -> None:
-    table = pa.Table.from_pandas(frame, preserve_index=False)
+    """A Parquet file written atomically, each column's unit and description in its metadata."""
+    table = outputs.arrow_table(frame)
     _atomic_write(path, lambda tmp: pq.write_table(table, tmp))
 
 
@@ -211,6 +230,72 @@ def prepare(out_dir: Path, digest: str, overwrite: bool) -> None:
         )
 
 
+def derived_files(out_dir: Path) -> tuple[list[Path], list[Path]]:
+    """What lies beside a run's own files: (derived, other).
+
+    Derived: figures/ and the tables, figures and data files (by extension, as
+    `impulse_sweep.outputs` writes them) that commands reading the results wrote here. Other:
+    everything else but hidden files, which an overwrite must not delete unasked.
+    """
+    ours = {CASES_FILE, MANIFEST_FILE, CONFIG_FILE, PARTS_DIR}
+    extensions = {e for formats in outputs.EXTENSIONS.values() for e in formats}
+    derived: list[Path] = []
+    other: list[Path] = []
+    if not out_dir.is_dir():
+        return derived, other
+    for path in sorted(out_dir.iterdir()):
+        if path.name in ours or path.name.startswith("."):
+            continue
+        if path.name == FIGURES_DIR and path.is_dir():
+            derived.append(path)
+        elif path.is_file() and path.suffix.lower() in extensions:
+            derived.append(path)
+        else:
+            other.append(path)
+    return derived, other
+
+
+def is_complete(out_dir: Path, digest: str, n_cases: int) -> dict | None:
+    """The manifest of a complete run of these cases in `out_dir` (None otherwise)."""
+    if (out_dir / PARTS_DIR).exists() or not (out_dir / CASES_FILE).is_file():
+        return None
+    try:
+        manifest = read_manifest(out_dir)
+    except RunError:
+        return None
+    if not manifest or manifest.get("status") != "complete":
+        return None
+    if manifest.get("config_hash") != digest or manifest.get("n_cases") != n_cases:
+        return None
+    try:
+        rows = pq.ParquetFile(out_dir / CASES_FILE).metadata.num_rows
+    except (OSError, pa.ArrowException):
+        return None
+    return manifest if rows == n_cases and isinstance(manifest.get("counts"), dict) else None
+
+
+def engine_compiled(kernel: str = "run_blocks") -> bool:
+    """Whether an engine kernel ('run_blocks' of a sweep, 'simulate' of one trajectory) is
+    compiled for this code: in this process, or in Numba's on-disk cache (cheap: it reads the
+    kernel's cache index, which is keyed on core's sources).
+
+    False before the first run on a machine (or after an edit of core/), when compiling
+    takes several seconds; True when the JIT is disabled.
+    """
+    from .core import engine
+
+    dispatcher = getattr(engine, kernel)
+    if getattr(dispatcher, "signatures", None):
+        return True
+    cache = getattr(dispatcher, "_cache", None)
+    if cache is None:  # NUMBA_DISABLE_JIT: a plain function, nothing to compile
+        return True
+    try:
+        return bool(cache._cache_file._load_index())  # {} without an entry for this stamp
+    except Exception:  # Numba's internals moved: fall back to the index file
+        return any(Path(cache._cache_path).glob(f"engine.{kernel}-*.nbi"))
+
+
 def finished_cases(out_dir: Path) -> np.ndarray:
     """case_ids already computed: in cases.parquet, or in the parts of an unfinished run."""
     files = [out_dir / CASES_FILE] if (out_dir / CASES_FILE).exists() else []
@@ -247,6 +332,21 @@ def run(
     backend = Backend(backend)
     digest = config_hash(space)
     prepare(out_dir, digest, overwrite)
+    done_before = None if overwrite else is_complete(out_dir, digest, space.n_cases)
+    if done_before is not None:  # nothing to compute: leave every byte and time stamp alone
+        counts = {k: int(v) for k, v in done_before["counts"].items()}
+        return RunSummary(out_dir, space.n_cases, 0, counts, 0.0, untouched=True)
+    derived: list[Path] = []
+    removed: list[str] = []
+    if overwrite and read_manifest(out_dir) is not None:
+        derived, other = derived_files(out_dir)
+        if other:
+            shown = ", ".join(p.name + ("/" if p.is_dir() else "") for p in other[:8])
+            raise RunError(
+                f"out {out_dir}: replacing the results would leave {shown} beside the new ones "
+                "(not files impulse-sweep writes, so not removed); move them away or choose "
+                "another directory"
+            )
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -261,6 +361,13 @@ def run(
             for name in (CASES_FILE, MANIFEST_FILE, CONFIG_FILE):
                 (out_dir / name).unlink(missing_ok=True)
             shutil.rmtree(out_dir / PARTS_DIR, ignore_errors=True)
+            for path in derived:  # figures and tables of the old results go with them
+                if path.is_dir():
+                    removed.append(f"{path.name}/")
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    removed.append(path.name)
+                    path.unlink(missing_ok=True)
         parts = out_dir / PARTS_DIR
         manifest = read_manifest(out_dir) or {}
         manifest.update(
@@ -297,7 +404,14 @@ def run(
         report(count, space.n_cases)
         small = auto_jobs and estimated_seconds(space, todo) < IN_PROCESS_SECONDS
         in_process = backend == "loky" and (jobs == 1 or len(chunks) <= 1 or small)
-        for frame in _execute(space, chunks, jobs, backend, scheduler, kernel, in_process):
+        running = [count]  # cases finished, with the slices of an in-process chunk
+
+        def tick(n: int) -> None:
+            running[0] += n
+            report(running[0], space.n_cases)
+
+        ticks = tick if in_process and progress is not None else None
+        for frame in _execute(space, chunks, jobs, backend, scheduler, kernel, in_process, ticks):
             first, last = int(frame["case_id"].iloc[0]), int(frame["case_id"].iloc[-1])
             try:
                 write_parquet(frame, parts / f"part-{first:010d}-{last:010d}.parquet")
@@ -306,6 +420,7 @@ def run(
                     f"{parts}: cannot write results ({error}); finished chunks are kept"
                 ) from None
             count += len(frame)
+            running[0] = count
             report(count, space.n_cases)
 
         try:
@@ -324,7 +439,9 @@ def run(
             }
         )
         _write_or_fail(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
-    return RunSummary(out_dir, space.n_cases, len(todo), counts, time.time() - started)
+    return RunSummary(
+        out_dir, space.n_cases, len(todo), counts, time.time() - started, removed=removed
+    )
 
 
 def _now() -> str:
@@ -341,18 +458,21 @@ def estimated_seconds(space: CaseSource, case_id: np.ndarray) -> float:
     return float(steps.mean() * len(case_id) * SECONDS_PER_STEP)
 
 
-def _execute(space, chunks, jobs, backend, scheduler, kernel, in_process) -> Iterator[pd.DataFrame]:
+def _execute(
+    space, chunks, jobs, backend, scheduler, kernel, in_process, tick=None
+) -> Iterator[pd.DataFrame]:
     """Yield finished chunks' frames in order of completion, retrying lost workers.
 
     When a worker process dies, the pool cannot say whose chunk killed it, so the unfinished
     chunks then run one at a time: the culprit, run again alone (its one retry), kills its
     worker again and is recorded as 'error'; the others finish, and once the culprit is found
     the rest go back to the pool. A loss that does not recur costs only the serial stretch.
+    In process, `tick(n)` follows every slice of a chunk (progress within a chunk).
     """
     pending = {int(ids[0]): ids for ids in chunks}
     if in_process:  # no worker start-up for a small sweep; nothing to retry
         for ids in chunks:
-            yield run_chunk(space, ids, kernel)
+            yield run_chunk(space, ids, kernel, tick)
         return
     while pending:
         try:
@@ -455,6 +575,7 @@ def merge(out_dir: Path) -> dict[str, int]:
         and all(a.max() < b.min() for a, b in zip(ids, ids[1:], strict=False))
         and all(pq.read_schema(f).equals(schema) for f in files)
     )
+    schema = outputs.annotate_schema(schema)  # units and descriptions (parts of older runs)
     counts = dict.fromkeys(("ok", "diverged", "error"), 0)
 
     def count(table: pa.Table) -> None:
@@ -473,7 +594,7 @@ def merge(out_dir: Path) -> dict[str, int]:
         # A case found twice (a run killed between writing cases.parquet and removing parts/)
         # has the same values both times: cases are deterministic. Keep one, sorted by case_id.
         _, first = np.unique(table["case_id"].to_numpy(), return_index=True)
-        table = table.take(first)
+        table = outputs.annotate(table.take(first))
         count(table)
         pq.write_table(table, tmp, row_group_size=65536)
 

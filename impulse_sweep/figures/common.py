@@ -15,8 +15,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..errors import OutputError
+from ..outputs import EXTENSIONS, Kind, output_format
 
-FIGURE_FORMATS = (".png", ".svg", ".pdf")
+FIGURE_FORMATS = tuple(EXTENSIONS[Kind.figure])  # .png, .svg, .pdf
 DPI = 150
 
 
@@ -29,11 +30,8 @@ def new_figure(figsize: tuple[float, float] = (6.4, 4.8)) -> Figure:
 
 def check_figure_path(path: Path | None, what: str = "out") -> None:
     """OutputError unless `path` (None: no path given) ends in .png, .svg or .pdf."""
-    if path is not None and Path(path).suffix.lower() not in FIGURE_FORMATS:
-        raise OutputError(
-            f"{what} {path}: unsupported figure format {Path(path).suffix or '(none)'!r}; "
-            f"use one of {', '.join(FIGURE_FORMATS)}"
-        )
+    if path is not None:
+        output_format(path, Kind.figure, what)
 
 
 @contextlib.contextmanager

@@ -8,13 +8,16 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from ..errors import InputError, ResultsError
+from ..outputs import Kind, output_format
 from ..results import ATOL, RTOL, Results, format_value, hashable, is_numeric, select
+from ..results.select import resolve_column
 from ..runner import CASES_FILE
 
 TABLE2_COLUMNS = {  # header -> metric (the paper's Table 2)
@@ -35,12 +38,30 @@ class TableFormat(StrEnum):
 
 
 def table_format(fmt: str | TableFormat) -> TableFormat:
-    """The format named `fmt`; InputError listing the allowed ones otherwise."""
+    """The format named `fmt` ('tex' for latex); InputError listing the allowed ones otherwise."""
     try:
-        return TableFormat(fmt)
+        return TableFormat("latex" if fmt == "tex" else fmt)
     except ValueError:
         allowed = ", ".join(f.value for f in TableFormat)
-        raise InputError(f"format {fmt!r}: allowed: {allowed}") from None
+        raise InputError(f"format {fmt!r}: allowed: {allowed} (or tex)") from None
+
+
+def table_formats(
+    fmt: str | None, out: str | Path | None
+) -> tuple[TableFormat, TableFormat | None]:
+    """The formats of a table printed and of the file `out` (by its extension: .md, .csv,
+    .tex; None without `out`). The printed one is `fmt`, or the file's, or Markdown.
+
+    OutputError for another extension; InputError when `fmt` and the extension disagree.
+    """
+    file = table_format(output_format(out, Kind.table)) if out is not None else None
+    shown = table_format(fmt) if fmt is not None else file or TableFormat.md
+    if file is not None and fmt is not None and shown != file:
+        raise InputError(
+            f"format {fmt!r}: the file out {out} is {file.value} by its extension; "
+            "give one of them, or the same format"
+        )
+    return shown, file
 
 
 @dataclass(frozen=True)
@@ -86,19 +107,47 @@ def _paper_rows(results: Results) -> tuple[pd.DataFrame, list[str]]:
     return frame, notes
 
 
-def table2(results: Results, *, where: Sequence[str] = (), all_rows: bool = False) -> Table:
+def table2(
+    results: Results,
+    *,
+    where: Sequence[str] = (),
+    all_rows: bool = False,
+    sort: str | None = None,
+    descending: bool = False,
+    top: int | None = None,
+    columns: Sequence[str] = (),
+) -> Table:
     """The paper's Table 2 for some cases: peak x, y and angle error, total correction impulse
-    and its ratio to the total impulse.
+    and its ratio to the total impulse (or other `columns`).
 
     Rows: the paper's four cases (K = 0, 0.1, 0.9, 1.9 at Ts = 0.005 s) by default; with
-    `where` the matching cases, with `all_rows` every case (or every matching case).
+    `where` the matching cases, with `all_rows`, `sort` or `top` every case (or every
+    matching case). `sort` orders them by a column (ascending, NaN last; `descending`), `top`
+    keeps the first N. `columns` (columns, metrics or config paths, resolved as every reader
+    resolves them: `impulse_sweep.results.select`) replaces Table 2's columns after the case.
     """
-    if where or all_rows:
+    if where or all_rows or sort is not None or top is not None:
         frame, _ = select(results.cases, where)
         notes: list[str] = []
     else:
         frame, notes = _paper_rows(results)
+    if sort is not None:
+        key = resolve_column(frame, sort, "sort")
+        frame = frame.sort_values(
+            key, ascending=not descending, na_position="last", kind="stable",
+            key=lambda s: hashable(s) if s.dtype == object else s,
+        )  # fmt: skip
+    if top is not None:
+        frame = frame.head(top)
     leading = [c for c in ("paper case",) if c in frame.columns]
+    if columns:
+        resolved = (resolve_column(frame, name, "columns") for name in columns)
+        chosen = [c for c in dict.fromkeys(resolved) if c != "case_id"]
+        table = frame[[*leading, "case_id", *chosen]].rename(columns={"case_id": "case"})
+        for col in chosen:
+            if table[col].dtype == object:  # a swept vector: show it as [a, b, c]
+                table[col] = hashable(table[col]).map(format_value)
+        return Table(table.reset_index(drop=True), notes)
     ident = [c for c in results.swept_columns if c in frame.columns]
     missing = [m for m in TABLE2_COLUMNS.values() if m not in frame.columns]
     if missing:

@@ -1,7 +1,8 @@
 """The columns of cases.parquet: their units and readable names, how a name or config path
 resolves to one, and the numeric checks and value formatting shared by every reader of results.
 
-The unit and name tables come first; later they are generated from the parameter registry.
+Units come from the parameter registry (`impulse_sweep.params.column_info`, which also
+writes them into the Parquet field metadata); the readable names are a small table here.
 """
 
 from __future__ import annotations
@@ -12,28 +13,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .. import params
 from ..cases import columns_of, label_column
-from ..errors import ConfigError, SelectionError
+from ..errors import ConfigError, SelectionError, did_you_mean
 from ..runner import CASES_FILE
 
-# --- Units and names (one table; the registry will generate it) ------------------------------
+# --- Units and names --------------------------------------------------------------------------
 
-_UNITS = (
-    (r"(peak|final|rms)_err_[xy]", "m"),
-    (r"(peak|final|rms)_err_phi", "rad"),
-    (r"(correction|feedforward)_impulse\d?|total_impulse", "N m s"),
-    (r"impulse_ratio", ""),
-    (r"(damping_)?K\d?|(controller_)?position_gain", "1/s"),
-    (r"(damping_)?C\d?", "N m s/rad"),
-    (r"(simulation_)?(sampling_time|t_end|max_step)|(trajectory_)?duration", "s"),
-    (r"(disturbance_)?time|wall_time_s", "s"),
-    (r"(payload_)?force|disturbance_force\d?", "N"),
-    (r"disturbance_torque\d?", "N m"),
-    (r"(controller_)?rotor_inertia\d?|(arm_)?inertia\d?", "kg m^2"),
-    (r"(arm_)?(length|centroid)\d?", "m"),
-    (r"(arm_)?mass\d?", "kg"),
-    (r"(arm_)?gravity", "m/s^2"),
-)
 _NAMES = {
     "peak_err": "peak {} error",
     "final_err": "final {} error",
@@ -53,10 +39,8 @@ META_COLUMNS = ("case_id", "case_key", "status", "message", "wall_time_s")
 
 def unit_of(column: str) -> str:
     """The unit of a cases.parquet column ('' when dimensionless or unknown)."""
-    for pattern, unit in _UNITS:
-        if re.fullmatch(pattern, column):
-            return unit
-    return ""
+    info = params.column_info(column)
+    return info[0] if info else ""
 
 
 def describe(column: str) -> str:
@@ -148,8 +132,10 @@ def resolve_column(cases: pd.DataFrame, name: str, what: str = "column") -> str:
             f"{what} {name!r}: differs between the components {', '.join(flat)}; name one of them"
         )
     allowed = [c for c in cases.columns if c not in META_COLUMNS]
+    paths = [p.path for p in params.PARAMS]
+    hint = did_you_mean(name, [*cases.columns, *paths])
     raise SelectionError(
-        f"{what} {name!r}: not a column of {CASES_FILE} nor a config path of one; "
+        f"{what} {name!r}: not a column of {CASES_FILE} nor a config path of one;{hint} "
         f"columns: {', '.join(allowed)}"
     )
 
