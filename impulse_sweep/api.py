@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from . import config
-from .cases import MAX_CASES, CaseSpace, expand, label_column, plain_value
+from . import config, params
+from .cases import MAX_CASES, CaseSpace, columns_of, expand, label_column, plain_value
 from .config import ConfigError
 
 
@@ -44,3 +46,68 @@ def load_case(path: str | Path, case: int = 0, overrides: Sequence[str] = ()) ->
     single = {k: v for k, v in raw.items() if k != "sweep"}
     loaded, single = config.apply(config.validate(single, source), single, pins + rest, source)
     return expand(loaded, single, source)
+
+
+@dataclass(frozen=True)
+class CaseInfo:
+    """What identifies a case of a config: its swept values and the values `--set` gave it.
+
+    name : the config's name; case : the case number in its sweep; parameters : config path
+    -> value (a vector as a list, units as in `impulse_sweep.params`); numbered : whether the
+    case number means something (some swept path is not pinned by an override).
+    resolved : every case-table column of the registry -> its resolved value.
+    """
+
+    name: str
+    case: int
+    parameters: dict[str, Any]
+    numbered: bool
+    resolved: dict[str, Any]
+
+    @property
+    def title(self) -> str:
+        """'paper, case 3: damping.K = 0.3 1/s, simulation.sampling_time = 0.005 s'."""
+        named = f"{self.name}, case {self.case}" if self.numbered else self.name
+        shown = ", ".join(
+            params.path_quantity(p, v) for p, v in self.parameters.items() if v is not None
+        )
+        return named + (f": {shown}" if shown else "")
+
+    def metadata(self, config: str | Path) -> dict[str, Any]:
+        """A JSON-able record of the case (stored with its trajectory)."""
+        return {
+            "config": str(config),
+            "name": self.name,
+            "case": self.case,
+            "title": self.title,
+            "parameters": self.parameters,
+            "resolved": self.resolved,
+        }
+
+
+def path_value(space: CaseSpace, path: str) -> Any:
+    """The resolved value of a config path in a one-case space (a vector as a list)."""
+    if path in config.SET_ONLY_PATHS:
+        value = getattr(space.config, path)
+        return value.model_dump() if hasattr(value, "model_dump") else value
+    row = space.cases(np.array([0])).iloc[0]
+    values = [plain_value(row[c]) for c in columns_of(path)]
+    return values[0] if len(set(map(str, values))) == 1 else values
+
+
+def case_info(
+    path: str | Path, case: int, overrides: Sequence[str], space: CaseSpace
+) -> CaseInfo:
+    """The CaseInfo of case `case` of a config with `overrides`; `space` is its `load_case`."""
+    source = str(path)
+    settings = config.parse_overrides(overrides, source)
+    fields = [key for key, _, _ in settings if not config.shapes_sweep(key)]
+    shaping = [text for text, (key, _, _) in zip(overrides, settings, strict=True)
+               if config.shapes_sweep(key)]  # fmt: skip
+    loaded, _ = config.load(Path(path), shaping)
+    swept = [*loaded.sweep.grid, *loaded.sweep.zip]
+    shown = {p: path_value(space, p) for p in swept}
+    shown |= {key: value for key, value, _ in settings if key in fields}
+    row = space.cases(np.array([0])).iloc[0]
+    resolved = {c: plain_value(row[c]) for p in params.PARAMS for c in p.columns}
+    return CaseInfo(space.config.name, case, shown, bool(set(swept) - set(fields)), resolved)

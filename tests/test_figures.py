@@ -398,13 +398,13 @@ def test_plot_compare_overlays_the_same_case_with_an_override(tiny, tmp_path):
     runs = figures.config_runs(config, 0, compare=["payload.force=0"])
     plot = figures.plot_trajectory(runs.runs, "x", disturbance_time=runs.disturbance_time)
     (lines,) = plot.lines
-    assert list(lines) == ["desired", "payload.force=20", "payload.force=0"]
+    assert list(lines) == ["desired", "payload.force = 20 N", "payload.force = 0 N"]  # units
     space = load_space(config)
     expected = simulate_case(space, 0).trajectory
-    assert_array_equal(lines["payload.force=20"].get_ydata(), expected["x"])
+    assert_array_equal(lines["payload.force = 20 N"].get_ydata(), expected["x"])
     assert_array_equal(lines["desired"].get_ydata(), expected["x_des"])
     unloaded = simulate_case(load_space(config, ["payload.force=0"]), 0).trajectory
-    assert_array_equal(lines["payload.force=0"].get_ydata(), unloaded["x"])
+    assert_array_equal(lines["payload.force = 0 N"].get_ydata(), unloaded["x"])
     assert [line.get_xdata()[0] for line in plot.onset] == [0.25]
     labels = [t.get_text() for t in plot.axes[0].get_legend().get_texts()]
     assert labels[-1] == "disturbance at 0.25 s"
@@ -416,10 +416,10 @@ def test_plot_pins_the_case_so_an_override_of_a_swept_path_wins(tiny):
     space = load_space(config)
     assert_array_equal(runs.runs[0].trajectory, simulate_case(space, 3).trajectory)
     assert_array_equal(runs.runs[1].trajectory, simulate_case(space, 1).trajectory)  # K 0
-    assert runs.runs[0].label == "damping.K=0.9"
-    assert runs.title == "tiny, case 3: damping.K=0.9, simulation.sampling_time=0.01"
+    assert runs.runs[0].label == "damping.K = 0.9 1/s"
+    assert runs.title == "tiny, case 3: damping.K = 0.9 1/s, simulation.sampling_time = 0.01 s"
     switched = figures.config_runs(config, 0, ["damping.K=null", "damping.C=1.9"])
-    assert "damping.C=1.9" in switched.title and "damping.K" not in switched.title
+    assert "damping.C = 1.9 N m s/rad" in switched.title and "damping.K" not in switched.title
 
 
 def test_plot_draws_a_second_desired_curve_only_when_it_differs(tiny):
@@ -430,9 +430,9 @@ def test_plot_draws_a_second_desired_curve_only_when_it_differs(tiny):
     (lines,) = figures.plot_trajectory(runs.runs, "y").lines
     # A coarser sampling of the same path is the same desired curve; a faster path is not.
     assert list(lines) == [
-        "desired", "simulation.sampling_time=0.005, trajectory.duration=0.5",
-        "simulation.sampling_time=0.01", "desired (trajectory.duration=0.4)",
-        "trajectory.duration=0.4",
+        "desired", "simulation.sampling_time = 0.005 s, trajectory.duration = 0.5 s",
+        "simulation.sampling_time = 0.01 s", "desired (trajectory.duration = 0.4 s)",
+        "trajectory.duration = 0.4 s",
     ]  # fmt: skip
 
 
@@ -462,9 +462,9 @@ def test_plot_default_file_and_a_trajectory_file(tiny, tmp_path, monkeypatch):
     assert result.exit_code == 0, result.output
     assert is_image(tmp_path / "traj_joint3.png", "png")
     runs = figures.file_runs(traj)
-    assert runs.disturbance_time is None
+    assert runs.disturbance_time == 0.25  # from the case stored with the trajectory
+    assert runs.title == "tiny, case 2: damping.K = 0.9 1/s, simulation.sampling_time = 0.005 s"
     plot = figures.plot_trajectory(runs.runs, "joint3")
-    assert plot.onset == []
     assert_array_equal(plot.lines[0]["actual"].get_ydata(), pd.read_parquet(traj)["q3"])
 
 

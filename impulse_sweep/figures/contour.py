@@ -117,6 +117,17 @@ def contour_grid(
     if x_column == y_column:
         raise SelectionError(f"y {y_column}: the same column as x; name another")
     metric_column = numeric_column(frame, metric, "metric")
+    for axis, column in (("x", x_column), ("y", y_column)):  # before the other axes' slices
+        values = pd.unique(frame[column].dropna())
+        if len(values) < 2:
+            value = format_value(values[0]) if len(values) else "(none)"
+            unit = f" {unit_of(column)}" if len(values) and unit_of(column) else ""
+            sliced = f" (where {_slice_text(pinned)})" if pinned else ""
+            raise SelectionError(
+                f"{axis} {column}: has the single value {value}{unit} in {results.path}{sliced}; "
+                "a contour needs at least two values on each axis (choose another x or y, or "
+                "sweep it)"
+            )
     ignore = {*META_COLUMNS, *METRIC_NAMES}
     candidates = [c for c in frame.columns if c not in ignore]
     varying = _varying(frame, [x_column, y_column], candidates)

@@ -7,7 +7,7 @@ figure of `impulse-sweep plot` with its file.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
@@ -20,38 +20,58 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .. import config as cfg
-from ..api import load_case
-from ..cases import columns_of, plain_value
+from .. import params
+from ..api import case_info, load_case, path_value
 from ..core.layout import TRAJECTORY_COLUMNS
 from ..errors import ConfigError, InputError, ResultsError
-from ..results import format_value, read_table
+from ..outputs import EXTENSIONS, Kind, read_case_metadata
+from ..results import read_table
 from .common import check_figure_path, new_figure
 
 
-class What(StrEnum):
-    """What `plot_trajectory` draws against time."""
-
-    joint3 = "joint3"  # desired vs actual joint-3 angle (Figs. 2-3)
-    x = "x"  # desired vs actual tip x (Figs. 4-5, 9-12)
-    y = "y"
-    phi = "phi"
-    error = "error"  # tip x, y and orientation error, three panels (Figs. 6-8)
-    error_x = "error_x"  # one panel each (Figs. 6, 7, 8)
-    error_y = "error_y"
-    error_phi = "error_phi"
+def _label(column: str, text: str | None = None) -> str:
+    """'tip x (m)': a signal's description (or `text`) and its unit, from the registry."""
+    unit, description = params.SIGNALS[column]
+    return f"{text or description} ({unit})" if unit else (text or description)
 
 
-# (desired column or None, actual column or (desired, actual) for an error, y label)
+def _error(axis: str, what: str) -> tuple[None, tuple[str, str], str]:
+    return (None, (f"{axis}_des", axis), _label(axis, f"{what} error {axis}_d - {axis}"))
+
+
+# What `plot_trajectory` draws against time, by name: one panel per (desired column or None,
+# actual column or (desired, actual) for an error, y label). Every recorded signal
+# (core.layout.TRAJECTORY_COLUMNS) is drawn by one of them; several panels for a group.
 _PANELS: dict[str, list[tuple[str | None, Any, str]]] = {
-    "joint3": [("q_des3", "q3", "joint 3 angle q_3 (rad)")],
-    "x": [("x_des", "x", "tip x (m)")],
-    "y": [("y_des", "y", "tip y (m)")],
-    "phi": [("phi_des", "phi", "tip orientation phi (rad)")],
-    "error_x": [(None, ("x_des", "x"), "x error x_d - x (m)")],
-    "error_y": [(None, ("y_des", "y"), "y error y_d - y (m)")],
-    "error_phi": [(None, ("phi_des", "phi"), "orientation error phi_d - phi (rad)")],
+    **{f"joint{j}": [(f"q_des{j}", f"q{j}", _label(f"q{j}"))] for j in (1, 2, 3)},  # Figs. 2-3
+    **{f"rate{j}": [(f"qd_des{j}", f"qd{j}", _label(f"qd{j}"))] for j in (1, 2, 3)},
+    "x": [("x_des", "x", _label("x"))],  # Figs. 4-5, 9-12
+    "y": [("y_des", "y", _label("y"))],
+    "phi": [("phi_des", "phi", _label("phi"))],
+    "error_x": [_error("x", "tip x")],  # Figs. 6, 7, 8
+    "error_y": [_error("y", "tip y")],
+    "error_phi": [_error("phi", "orientation")],
+    **{f"tau_ff{j}": [(None, f"tau_ff{j}", _label(f"tau_ff{j}", f"feedforward torque {j}"))]
+       for j in (1, 2, 3)},
+    **{f"impulse{j}": [(None, f"impulse{j}", _label(f"impulse{j}", f"correction impulse {j}"))]
+       for j in (1, 2, 3)},
+}  # fmt: skip
+_GROUPS = {
+    "error": ("error_x", "error_y", "error_phi"),  # three panels (Figs. 6-8)
+    "joints": ("joint1", "joint2", "joint3"),
+    "rates": ("rate1", "rate2", "rate3"),
+    "tau_ff": ("tau_ff1", "tau_ff2", "tau_ff3"),
+    "impulse": ("impulse1", "impulse2", "impulse3"),
 }
-_PANELS["error"] = _PANELS["error_x"] + _PANELS["error_y"] + _PANELS["error_phi"]
+_PANELS |= {name: [p for part in parts for p in _PANELS[part]] for name, parts in _GROUPS.items()}
+What = StrEnum("What", {name: name for name in _PANELS})
+What.__doc__ = "What `plot_trajectory` draws against time (a panel, or a group of three)."
+# A trajectory column names what draws it: q2 and q_des2 -> joint2, qd1 -> rate1, x_des -> x.
+_COLUMN_NAMES = {
+    column: next(w for w in _PANELS if len(_PANELS[w]) == 1
+                 and column in (_PANELS[w][0][0], _PANELS[w][0][1]))
+    for column in TRAJECTORY_COLUMNS if column != "t"
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -85,10 +105,15 @@ class TrajectoryPlot:
 
 
 def _what(what: str | What) -> str:
-    try:
-        return What(what).value
-    except ValueError:
-        raise InputError(f"what {what!r}: allowed: {', '.join(w.value for w in What)}") from None
+    """The name of what to draw; a trajectory column ('q2', 'qd_des1') names its panel."""
+    name = _COLUMN_NAMES.get(str(what), str(what))
+    if name not in _PANELS:
+        columns = [c for c in _COLUMN_NAMES if c not in _PANELS]
+        raise InputError(
+            f"what {what!r}: allowed: {', '.join(_PANELS)}, or a trajectory column "
+            f"({', '.join(columns)})"
+        )
+    return name
 
 
 def _signal(frame: pd.DataFrame, spec: Any) -> np.ndarray:
@@ -117,10 +142,12 @@ def plot_trajectory(
 ) -> TrajectoryPlot:
     """Desired vs actual (or the error) against time for one or more runs, overlaid.
 
-    `what`: joint3, x, y, phi (desired dashed, actual solid), error (x, y and orientation error
-    in three panels; `ax` then takes three axes), error_x, error_y, error_phi. The first run's
-    desired motion is drawn once (another run's only when it differs); a vertical line marks
-    the disturbance onset when `disturbance_time` is given.
+    `what`: joint1..3 (angles), rate1..3, x, y, phi (desired dashed, actual solid), error_x,
+    error_y, error_phi (desired minus actual), tau_ff1..3 (feedforward torque), impulse1..3
+    (the correction impulse of each sample), or a group of three panels (`ax` then takes three
+    axes): error, joints, rates, tau_ff, impulse; a trajectory column ('q2', 'qd1') names its
+    panel. The first run's desired motion is drawn once (another run's only when it differs);
+    a vertical line marks the disturbance onset when `disturbance_time` is given.
     """
     what = _what(what)
     if not runs:
@@ -169,23 +196,19 @@ def plot_trajectory(
     return TrajectoryPlot(figure, axes, lines, onset)
 
 
-def _path_value(space, path: str) -> Any:
-    """The resolved value of a config path in a single-case space (a vector shown as a list)."""
-    if path in cfg.SET_ONLY_PATHS:
-        return getattr(space.config, path)
-    row = space.cases(np.array([0])).iloc[0]
-    values = [plain_value(row[c]) for c in columns_of(path)]
-    return values[0] if len(set(map(str, values))) == 1 else values
-
-
-def _disturbance_time(space) -> float | None:
-    row = space.cases(np.array([0])).iloc[0]
-    columns = [f"disturbance_torque{j}" for j in (1, 2, 3)]
-    columns += ["disturbance_force1", "disturbance_force2"]
-    if not any(float(row[c]) != 0.0 for c in columns):
+def disturbance_time(resolved: Mapping[str, Any]) -> float | None:
+    """When the step disturbance of a case acts (s); None without one, or after t_end."""
+    columns = [*params.columns_of("disturbance.torque"), *params.columns_of("disturbance.force")]
+    if not any(float(resolved[c]) != 0.0 for c in columns):
         return None
-    time = float(row["disturbance_time"])
-    return time if time <= float(row["t_end"]) else None
+    time = float(resolved["disturbance_time"])
+    return time if time <= float(resolved["t_end"]) else None
+
+
+def _variant(text: str) -> str:
+    """'payload.force=0' -> 'payload.force = 0 N': a --compare as a legend shows it."""
+    key, value = cfg.parse_override(text)
+    return params.path_quantity(key, value)
 
 
 def config_runs(
@@ -196,6 +219,8 @@ def config_runs(
 ) -> CaseRuns:
     """Simulate case `case` of a config and, for each ``PATH=VALUE`` of `compare`, the same case
     with that override added (see `impulse_sweep.api.load_case` for how overrides apply).
+
+    Legends and the title give the values with their units ('payload.force = 20 N').
     """
     from ..simulate import simulate_case
 
@@ -208,41 +233,48 @@ def config_runs(
     results = [simulate_case(space, 0) for space in spaces]
     if compare:
         keys = list(dict.fromkeys(cfg.parse_override(text)[0] for text in compare))
-        labels = [", ".join(f"{k}={format_value(_path_value(base, k))}" for k in keys)]
-        labels += list(compare)
+        labels = [", ".join(params.path_quantity(k, path_value(base, k)) for k in keys)]
+        labels += [_variant(text) for text in compare]
     else:
         labels = ["actual"]
     runs = [Run(label, r.trajectory, r.status) for label, r in zip(labels, results, strict=True)]
-    swept = load_space_paths(config, sets)
-    shown = {p: _path_value(base, p) for p in swept}
-    shown |= {k: v for k, v in map(cfg.parse_override, sets) if k in _set_paths(sets)}
-    described = ", ".join(f"{p}={format_value(v)}" for p, v in shown.items() if v is not None)
-    name = base.config.name
-    named = f"{name}, case {case}" if set(swept) - set(_set_paths(sets)) else name
-    title = named + (f": {described}" if described else "")
-    return CaseRuns(name, case, runs, title, _disturbance_time(base))
-
-
-def load_space_paths(config: str | Path, sets: Sequence[str]) -> list[str]:
-    """The swept paths of a config after its overrides of the sweep (``sweep...=``)."""
-    shaping = [t for t in sets if _set_paths([t])[0] is None]
-    loaded, _ = cfg.load(Path(config), shaping)
-    return [*loaded.sweep.grid, *loaded.sweep.zip]
-
-
-def _set_paths(sets: Sequence[str]) -> list[str | None]:
-    """The field path of each override (None for one that shapes the sweep)."""
-    keys = [cfg.parse_override(text)[0] for text in sets]
-    return [None if cfg.shapes_sweep(k) else k for k in keys]
+    info = case_info(config, case, sets, base)
+    return CaseRuns(info.name, case, runs, info.title, disturbance_time(info.resolved))
 
 
 def file_runs(path: str | Path) -> CaseRuns:
-    """A trajectory Parquet written by `impulse-sweep simulate` (no disturbance mark)."""
+    """A trajectory written by `impulse-sweep simulate --out` (Parquet or CSV).
+
+    A Parquet file carries its case (`impulse_sweep.outputs.CASE_KEY`): the title names the
+    config, the case and its parameters, and the disturbance onset is marked. Without it (a
+    CSV file, or one written otherwise) the title is the file's name.
+    """
     path = Path(path)
     if not path.is_file():
         raise ResultsError(f"{path}: no such trajectory file")
-    frame = read_table(path, TRAJECTORY_COLUMNS, "a trajectory file (written by `simulate`)")
-    return CaseRuns(path.stem, None, [Run("actual", frame)], path.name, None)
+    what = "a trajectory file (written by `simulate`)"
+    if path.suffix.lower() == ".csv":
+        try:
+            frame = pd.read_csv(path)
+        except (OSError, ValueError, UnicodeDecodeError) as error:
+            raise ResultsError(f"{path}: unreadable CSV ({error})") from None
+        missing = [c for c in TRAJECTORY_COLUMNS if c not in frame.columns]
+        if missing:
+            raise ResultsError(f"{path}: not {what} (missing columns {', '.join(missing[:6])})")
+    else:
+        frame = read_table(path, TRAJECTORY_COLUMNS, what)
+    case = read_case_metadata(path)
+    title = str(case.get("title") or path.name)
+    resolved = case.get("resolved")
+    onset = None
+    if isinstance(resolved, dict):
+        try:
+            onset = disturbance_time(resolved)
+        except (KeyError, TypeError, ValueError):
+            onset = None
+    number = case.get("case")
+    return CaseRuns(path.stem, number if isinstance(number, int) else None,
+                    [Run("actual", frame)], title, onset)  # fmt: skip
 
 
 def trajectory_figure(
@@ -257,13 +289,13 @@ def trajectory_figure(
     """The figure of `impulse-sweep plot` and the file it goes to (nothing is written).
 
     `source` is a config (case `case`, with the overrides `sets` and the variants `compare`) or
-    a trajectory Parquet. The file is `out`, or by default results/<name>/figures/
-    <what>_case<N>.png for a config and <stem>_<what>.png next to a trajectory file.
+    a trajectory file (.parquet or .csv). The file is `out`, or by default results/<name>/
+    figures/<what>_case<N>.png for a config and <stem>_<what>.png next to a trajectory file.
     """
     check_figure_path(out)
     what = _what(what)
     source = Path(source)
-    if source.suffix.lower() == ".parquet":
+    if source.suffix.lower() in EXTENSIONS[Kind.data]:
         if case is not None or sets or compare:
             raise InputError(
                 f"{source}: case, sets and compare need a config, not a trajectory file"
