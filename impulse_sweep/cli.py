@@ -9,12 +9,15 @@ option ("--where 'x=1': ...").
 from __future__ import annotations
 
 import functools
+import inspect
 import json
 import math
 import shlex
 import sys
+import threading
 import time
 import typing
+import warnings
 from pathlib import Path
 from typing import Annotated
 
@@ -22,7 +25,7 @@ import typer
 
 from .api import load_space
 from .cases import MAX_CASES
-from .errors import ConfigError, InputError, OutputError, RunError
+from .errors import ConfigError, InputError, OutputError, RunError, UnusualValueWarning
 from .runner import Backend
 
 app = typer.Typer(
@@ -42,12 +45,13 @@ SetOption = Annotated[
     ),
 ]
 MaxCases = Annotated[int, typer.Option(help="Refuse sweeps larger than this.", min=1)]
+DebugOption = Annotated[
+    bool, typer.Option("--debug", help="Show Python tracebacks on errors (here or before it).")
+]
 
 
 @app.callback()
-def main(
-    debug: Annotated[bool, typer.Option(help="Show Python tracebacks on errors.")] = False,
-) -> None:
+def main(debug: DebugOption = False) -> None:
     _state["debug"] = debug
 
 
@@ -72,14 +76,26 @@ def _message(error: Exception, command) -> str:
 
 
 def handles_errors(command):
-    """Turn library errors into a message and exit code 2 (a traceback only with --debug)."""
+    """Turn library errors into a message and exit code 2 (a traceback only with --debug), and
+    show each field's UnusualValueWarning once on stderr, as it comes."""
 
     @functools.wraps(command)
-    def wrapper(*args, **kwargs):
+    def wrapper(*args, debug: bool = False, **kwargs):
+        shown: set[str] = set()
+
+        def show(message, category, *_args, **_kwargs) -> None:
+            key = getattr(message, "path", "") or str(message)
+            if key not in shown:
+                shown.add(key)
+                typer.echo(f"warning: {message}", err=True)
+
         try:
-            return command(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.simplefilter("always", UnusualValueWarning)
+                warnings.showwarning = show
+                return command(*args, **kwargs)
         except (InputError, RunError, OutputError) as error:
-            if _state["debug"]:
+            if _state["debug"] or debug:
                 raise
             typer.echo(f"error: {_message(error, command)}", err=True)
             raise typer.Exit(code=2) from None
@@ -88,10 +104,20 @@ def handles_errors(command):
 
 
 def command(example: str):
-    """Register a command: its errors handled, one example at the end of its --help."""
+    """Register a command: its errors handled, --debug accepted after it too, one example at
+    the end of its --help."""
 
     def register(function):
-        return app.command(epilog=f"Example: {example}")(handles_errors(function))
+        wrapper = handles_errors(function)
+        signature = inspect.signature(function, eval_str=True)
+        debug = inspect.Parameter(
+            "debug", inspect.Parameter.KEYWORD_ONLY, default=False, annotation=DebugOption
+        )
+        wrapper.__signature__ = signature.replace(parameters=[*signature.parameters.values(),
+                                                              debug])  # fmt: skip
+        hints = typing.get_type_hints(function, include_extras=True)
+        wrapper.__annotations__ = {**hints, "debug": DebugOption}
+        return app.command(epilog=f"Example: {example}")(wrapper)
 
     return register
 
@@ -126,7 +152,11 @@ def run(
         bool, typer.Option(help="Print the case count and the first cases; write nothing.")
     ] = False,
     overwrite: Annotated[
-        bool, typer.Option(help="Replace results of another config in --out.")
+        bool,
+        typer.Option(
+            help="Replace the results in --out (of this or another config), with the figures "
+            "and tables made from them."
+        ),
     ] = False,
     set_: SetOption = None,
     max_cases: MaxCases = MAX_CASES,
@@ -144,37 +174,77 @@ def run(
         typer.echo(space.table(0, 10)[["case_id", *space.swept_columns]].to_string(index=False))
         return
     command = shlex.join(["impulse-sweep", *sys.argv[1:]])
-    with _progress(quiet) as progress:
+    todo = overwrite or runner.is_complete(out, runner.config_hash(space), space.n_cases) is None
+    if not quiet and todo and not runner.engine_compiled():
+        typer.echo("compiling the engine (first run on this machine only) ...", err=True)
+    reporter = _progress(quiet)
+    with reporter as progress:
         try:
             summary = runner.run(
                 space, out, jobs=jobs, backend=backend, scheduler=scheduler,
                 chunk_size=chunk_size, overwrite=overwrite, progress=progress, command=command,
             )  # fmt: skip
         except KeyboardInterrupt:
-            typer.echo(
-                f"\ninterrupted; finished chunks are kept. Resume with:\n  {command}", err=True
-            )
+            reporter.stop()  # no log line after this message
+            typer.echo(f"\ninterrupted: {_saved(out, space.n_cases)}. Resume with:\n  {command}",
+                       err=True)  # fmt: skip
             raise typer.Exit(code=130) from None
     if not quiet:
+        if summary.removed:
+            shown = ", ".join(summary.removed)
+            typer.echo(f"removed what was made from the old results: {shown}", err=True)
         counts = ", ".join(f"{v} {k}" for k, v in summary.counts.items())
         resumed = summary.n_cases - summary.computed
         note = f" ({resumed} resumed)" if resumed else ""
+        done = "; already complete, nothing written" if summary.untouched else ""
         typer.echo(
-            f"{summary.out_dir / 'cases.parquet'}: {summary.n_cases} cases{note}: {counts}",
+            f"{summary.out_dir / 'cases.parquet'}: {summary.n_cases} cases{note}: {counts}{done}",
             err=True,
         )
     if summary.errored:
         raise typer.Exit(code=1)
 
 
+def _saved(out: Path, total: int) -> str:
+    """'2,500 of 10,000 cases are saved in results/x/parts/': what a rerun will not redo."""
+    from .runner import PARTS_DIR, finished_cases
+
+    try:
+        saved = len(finished_cases(out))
+    except Exception:  # an unreadable part: the rerun will say so
+        return f"the finished chunks are kept in {out / PARTS_DIR}/"
+    return f"{saved:,} of {total:,} cases are saved in {out / PARTS_DIR}/"
+
+
+def _duration(seconds: float) -> str:
+    """'45 s', '3 min 20 s', '2 h 5 min'."""
+    seconds = max(0, round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    if seconds < 3600:
+        return f"{seconds // 60} min {seconds % 60} s"
+    return f"{seconds // 3600} h {seconds % 3600 // 60} min"
+
+
 class _progress:
-    """A live bar on a terminal, plain log lines otherwise, nothing with --quiet."""
+    """A live bar on a terminal, plain log lines otherwise, nothing with --quiet.
+
+    Both show the cases done, the rate (of the cases computed by this run) and the time left;
+    a log line comes at least every EVERY seconds (a thread repeats the last state while a
+    chunk or the compiler is busy) and at the end.
+    """
+
+    EVERY = 2.0
 
     def __init__(self, quiet: bool):
         self.quiet = quiet
         self.bar = None
+        self.state: tuple[int, int] | None = None
+        self.first: tuple[int, float] | None = None  # (done, time) of the first report
         self.last = 0.0
-        self.start = time.monotonic()
+        self.lock = threading.Lock()
+        self.done = threading.Event()
+        self.thread: threading.Thread | None = None
 
     def __enter__(self):
         if self.quiet:
@@ -186,29 +256,70 @@ class _progress:
                 Progress,
                 TaskProgressColumn,
                 TextColumn,
+                TimeElapsedColumn,
                 TimeRemainingColumn,
             )  # fmt: skip
 
             self.bar = Progress(
                 TextColumn("cases"), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(),
-                TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), transient=True,
+                TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
+                TimeRemainingColumn(), transient=True,
             )  # fmt: skip
             self.bar.__enter__()
             self.task = self.bar.add_task("run", total=None, rate="")
+        else:
+            self.thread = threading.Thread(target=self._beat, daemon=True)
+            self.thread.start()
         return self.update
 
+    def _rate(self, done: int, total: int) -> tuple[str, str]:
+        """('1,234 cases/s', 'ETA 6 s') from the cases computed since the first report."""
+        if self.first is None:
+            return "", "ETA unknown"
+        computed, elapsed = done - self.first[0], time.monotonic() - self.first[1]
+        if computed <= 0 or elapsed <= 0:
+            return "", "ETA unknown"
+        rate = computed / elapsed
+        return f"{rate:,.0f} cases/s", f"ETA {_duration((total - done) / rate)}"
+
+    def line(self, done: int, total: int) -> str:
+        rate, eta = self._rate(done, total)
+        elapsed = _duration(time.monotonic() - self.first[1]) if self.first else "0 s"
+        parts = [f"[run] {done:,}/{total:,} cases ({100 * done / max(total, 1):.0f}%)"]
+        parts += [p for p in (rate, eta if done < total else "") if p]
+        return ", ".join(parts) + f", {elapsed} elapsed"
+
     def update(self, done: int, total: int) -> None:
-        elapsed = max(time.monotonic() - self.start, 1e-9)
-        rate = f"{done / elapsed:,.0f} cases/s"
-        if self.bar is not None:
-            self.bar.update(self.task, completed=done, total=total, rate=rate)
-        elif done == total or time.monotonic() - self.last > 2.0:
-            self.last = time.monotonic()
-            typer.echo(
-                f"[run] {done}/{total} cases ({100 * done / max(total, 1):.0f}%), {rate}", err=True
-            )
+        with self.lock:
+            now = time.monotonic()
+            if self.first is None:
+                self.first = (done, now)
+            self.state = (done, total)
+            if self.bar is not None:
+                self.bar.update(self.task, completed=done, total=total,
+                                rate=self._rate(done, total)[0])  # fmt: skip
+            elif done == total or now - self.last >= self.EVERY or self.last == 0.0:
+                self._print(done, total, now)
+
+    def _print(self, done: int, total: int, now: float) -> None:
+        self.last = now
+        typer.echo(self.line(done, total), err=True)
+
+    def _beat(self) -> None:
+        """Repeat the state while nothing is reported: a long chunk, compiling, workers."""
+        while not self.done.wait(0.25):
+            with self.lock:
+                now = time.monotonic()
+                if self.state is not None and now - self.last >= self.EVERY:
+                    self._print(*self.state, now)
+
+    def stop(self) -> None:
+        self.done.set()
+        if self.thread is not None:
+            self.thread.join()
 
     def __exit__(self, *exc):
+        self.stop()
         if self.bar is not None:
             self.bar.__exit__(*exc)
         return False
@@ -220,30 +331,48 @@ def simulate(
     case: Annotated[int, typer.Option(help="Case number of the sweep [default: 0].")] = 0,
     set_: SetOption = None,
     out: Annotated[
-        Path | None, typer.Option(help="Write the trajectory to this Parquet file.")
+        Path | None,
+        typer.Option(
+            help="Write the trajectory here: .parquet (with the case's parameters and each "
+            "column's unit in its metadata) or .csv."
+        ),
     ] = None,
     json_: Annotated[
         bool, typer.Option("--json", help="Print the metrics as one JSON object.")
     ] = False,
 ) -> None:
-    """Run one case and print its metrics (and write its trajectory with --out)."""
-    from .api import load_case
-    from .runner import write_parquet
+    """Run one case and print its metrics with their units (and write its trajectory with
+    --out; `impulse-sweep plot FILE` draws it)."""
+    from . import params
+    from .api import case_info, load_case
+    from .outputs import CASE_KEY, Kind, output_format, save_frame
+    from .runner import engine_compiled
     from .simulate import simulate_case
 
-    result = simulate_case(load_case(config, case, set_ or []))
     if out is not None:
-        try:
-            write_parquet(result.trajectory, out)
-        except OSError as error:
-            raise RunError(f"--out {out}: cannot write ({error})") from None
+        output_format(out, Kind.data)  # a bad extension before anything runs
+    space = load_case(config, case, set_ or [])
+    if not engine_compiled("simulate"):
+        typer.echo("compiling the engine (first run on this machine only) ...", err=True)
+    result = simulate_case(space)
+    if out is not None:
+        info = case_info(config, case, set_ or [], space)
+        save_frame(result.trajectory, out, {CASE_KEY: info.metadata(config)})
     if json_:
         metrics = {k: v if math.isfinite(v) else None for k, v in result.metrics.items()}
         typer.echo(json.dumps({"case_id": case, "status": result.status, **metrics}))  # NaN: null
+        if out is not None:
+            typer.echo(f"trajectory: {out}", err=True)
         return
     typer.echo(f"case {case} of {config}: {result.status}")
+    width = max(map(len, result.metrics))
     for name, value in result.metrics.items():
-        typer.echo(f"  {name:<22} {value:.6g}")
+        unit = params.METRICS[name][0]
+        typer.echo(f"  {name:<{width}}  {value:.6g}" + (f" {unit}" if unit else ""))
+    if out is not None:
+        samples = len(result.trajectory)
+        typer.echo(f"trajectory: {out} ({samples} samples of {len(result.trajectory.columns)} "
+                   "columns; draw it with `impulse-sweep plot`)")  # fmt: skip
 
 
 # --- Reading results (impulse_sweep.results, impulse_sweep.figures) --------------------------
@@ -289,23 +418,49 @@ def contour(
         typer.echo(save_figure(figure, path))
 
 
-@command("impulse-sweep table results/paper --format md")
+@command("impulse-sweep table results/paper --sort peak_err_x --top 5 --out best.csv")
 def table(
     results_dir: ResultsDir,
     where: WhereOption = None,
     all_: Annotated[bool, typer.Option("--all", help="Every case (or --where match).")] = False,
-    format_: Annotated[str, typer.Option("--format", help="md, csv or latex.")] = "md",
-    out: Annotated[Path | None, typer.Option(help="Also write the table here.")] = None,
+    sort: Annotated[
+        str | None,
+        typer.Option(metavar="COL", help="Sort every case (or --where match) by this column, "
+                     "metric or config path, ascending (NaN last)."),
+    ] = None,
+    desc: Annotated[bool, typer.Option("--desc", help="Sort descending.")] = False,
+    top: Annotated[
+        int | None, typer.Option(min=1, help="Only the first N rows (of every case, sorted).")
+    ] = None,
+    columns: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--columns", metavar="COL,...",
+            help="These columns (metrics, config paths) instead of Table 2's; comma-separated "
+            "or repeated.",
+        ),
+    ] = None,
+    format_: Annotated[
+        str | None,
+        typer.Option("--format", help="md, csv or latex (tex) [default: by --out, else md]."),
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Also write the table here: .md, .csv or .tex.")
+    ] = None,
 ) -> None:
-    """The paper's Table 2: peak errors, correction impulse and its ratio to the total."""
-    from .figures import format_table, save_text, table2, table_format
+    """The paper's Table 2 (peak errors, correction impulse and its ratio to the total), or
+    any columns of any cases, sorted."""
+    from .figures import format_table, save_text, table2
+    from .figures.tables import table_formats
     from .results import load_results
 
-    fmt = table_format(format_)  # a bad format before reading anything
-    table = table2(load_results(results_dir), where=where or [], all_rows=all_)
-    text = format_table(table.frame, fmt)
+    shown, _ = table_formats(format_, out)  # bad formats before reading anything
+    names = [c.strip() for text in columns or [] for c in text.split(",") if c.strip()]
+    table = table2(load_results(results_dir), where=where or [], all_rows=all_, sort=sort,
+                   descending=desc, top=top, columns=names)  # fmt: skip
+    text = format_table(table.frame, shown)
     if out is not None:
-        save_text(text, out)
+        save_text(text, out)  # in its extension's format: table_formats refuses another
     for note in table.notes:
         typer.echo(f"note: {note}", err=True)
     typer.echo(text, nl=False)
@@ -313,11 +468,18 @@ def table(
 
 @command("impulse-sweep plot configs/paper.yaml --what x --compare payload.force=0")
 def plot(
-    source: Annotated[Path, typer.Argument(help="A config, or a trajectory of simulate --out.")],
+    source: Annotated[
+        Path, typer.Argument(help="A config, or a trajectory of simulate --out (.parquet, .csv).")
+    ],
     case: Annotated[int | None, typer.Option(help="Case of the sweep (default: 0).")] = None,
     set_: SetOption = None,
     what: Annotated[
-        str, typer.Option(help="joint3, x, y, phi, error, error_x, error_y or error_phi.")
+        str,
+        typer.Option(
+            help="joint1..3 (angles), rate1..3, x, y, phi, error_x, error_y, error_phi, "
+            "tau_ff1..3 (feedforward torques), impulse1..3 (correction impulses); three panels: "
+            "error, joints, rates, tau_ff, impulse; or a trajectory column (q2, qd_des1, ...)."
+        ),
     ] = "x",
     compare: Annotated[
         list[str] | None,
@@ -325,7 +487,8 @@ def plot(
     ] = None,
     out: FigureOut = None,
 ) -> None:
-    """Trajectory of one case against time, with overlays (Figs. 2-12)."""
+    """Trajectory of one case against time, with overlays (Figs. 2-12); legends and the title
+    give the values with their units."""
     from .figures import save_figure, trajectory_figure
 
     path, figure = trajectory_figure(source, what=what, case=case, sets=set_ or [],
@@ -339,7 +502,19 @@ def compare(
     top: Annotated[int, typer.Option(min=1, help="How many variants to print.")] = 10,
     format_: Annotated[str, typer.Option("--format", help="md, csv or latex.")] = "md",
 ) -> None:
-    """Rank a sweep's variants by their distance to the paper's Table 2 (closest first)."""
+    """Rank a sweep's variants by their distance to the paper's Table 2 (closest first).
+
+    A variant is one combination of the swept values other than K and the sampling time
+    (payload known, impulse mode, rotor inertia, ...); it needs the paper's four cases
+    (K = 0, 0.1, 0.9, 1.9 at Ts = 0.005 s), all ok.
+
+    distance: the mean over Table 2's 20 numbers (5 columns x 4 cases) of |log10(ours /
+    paper)|, whatever the unit: 0 is a perfect match, 0.3 a factor of 2 on average, 1 a
+    factor of 10.
+
+    trend: how many of the 5 columns fall from K = 0 to K = 1.9, as all 5 do in the paper
+    (5 = the paper's trend, 0 = every column rises). cases: the case ids of the four rows.
+    """
     from .figures import format_table, table_format
     from .paper import rank_variants
     from .results import load_results
@@ -348,6 +523,16 @@ def compare(
     ranked = rank_variants(load_results(results_dir)).head(top)
     cases = ranked["case_ids"].map(lambda ids: " ".join(map(str, ids)))
     typer.echo(format_table(ranked.drop(columns="case_ids").assign(cases=cases), fmt), nl=False)
+
+
+@command("impulse-sweep summary results/paper")
+def summary(results_dir: ResultsDir) -> None:
+    """What a results directory holds: the config and its hash, the cases by status, each
+    swept column's values, each metric's min / median / max with its case, and the files."""
+    from .results import load_results
+    from .results.summary import summarize, summary_text
+
+    typer.echo(summary_text(summarize(load_results(results_dir))), nl=False)
 
 
 if __name__ == "__main__":
