@@ -232,7 +232,10 @@ def format_validation_error(error: ValidationError, source: str, prefix: str = "
         elif item["type"] in _BOUNDS and params.split_path(loc) is not None:
             message = _out_of_range(loc, item)
         elif item["type"] in _SHAPES and _vector(loc) is not None:
-            message = f"{_vector(loc)} (got {item['input']!r})"
+            nullable = params.BY_PATH[loc].nullable
+            message = f"{_vector(loc)} (got {item['input']!r})" + (
+                "; an entry may be null" if nullable else ""
+            )
         elif item["type"] in _TYPES:
             message = f"{_TYPES[item['type']]} (got {item['input']!r})"
         elif "input" in item and item["type"] != "missing" and not isinstance(item["input"], dict):
@@ -273,8 +276,7 @@ def _vector(loc: str) -> str | None:
         return None
     param = found[0]
     shape = f"a list of {param.size} numbers"
-    text = f"must be a number or {shape}" if param.broadcast else f"must be {shape}"
-    return text + (" (entries may be null)" if param.nullable else "")
+    return f"must be a number or {shape}" if param.broadcast else f"must be {shape}"
 
 
 def _allowed_keys(parent: str) -> list[str]:

@@ -276,16 +276,18 @@ def _per_joint(name: str, unit: str, text: str) -> dict[str, tuple[str, str]]:
 
 METRICS: dict[str, tuple[str, str]] = {
     **{
-        f"{kind}_err_{axis}": (unit, how.format(f"|{axis}_d - {axis}|") + f" (tip {label} error)")
+        f"{kind}_err_{axis}": (
+            unit, how.format(f"abs({axis}_d - {axis})") + f" (the tip's {label} error)"
+        )
         for kind, how in (("peak", "largest {} over the samples"), ("final", "{} at the end"),
                           ("rms", "root mean square of {} over the samples"))
         for axis, label, unit in (("x", "x", "m"), ("y", "y", "m"), ("phi", "orientation", "rad"))
     },
     **_per_joint("correction_impulse", "N m s",
-                 "correction impulse of joint {j}: sum over the samples of |J| (eq. 20)"),
+                 "correction impulse of joint {j}: the sum of abs(J) over the samples (eq. 20)"),
     "correction_impulse": ("N m s", "correction impulse summed over the three joints"),
     **_per_joint("feedforward_impulse", "N m s",
-                 "feedforward impulse of joint {j}: sum over the samples of |tau_ff| Ts (eq. 16)"),
+                 "feedforward impulse of joint {j}: the sum of abs(tau_ff) Ts (eq. 16)"),
     "feedforward_impulse": ("N m s", "feedforward impulse summed over the three joints"),
     "total_impulse": ("N m s", "correction plus feedforward impulse"),
     "impulse_ratio": ("", "correction impulse / total impulse (Table 2)"),

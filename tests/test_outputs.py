@@ -255,3 +255,16 @@ def test_simulate_prints_metrics_with_units_and_where_the_trajectory_went(tiny, 
     assert pd.read_csv(io.StringIO((tmp_path / "t.csv").read_text())).shape[1] == len(
         TRAJECTORY_COLUMNS
     )
+
+
+def test_the_registry_describes_every_column_and_docs_results_md_lists_them():
+    from impulse_sweep.runner import PARAMETER_COLUMNS
+
+    assert list(params.METRICS) == list(METRIC_NAMES)
+    assert list(params.SIGNALS) == list(TRAJECTORY_COLUMNS)
+    for column in (*PARAMETER_COLUMNS, "damping_K", "simulation_sampling_time", "arm_mass3"):
+        assert params.column_info(column) is not None, column
+    text = (Path(__file__).resolve().parents[1] / "docs" / "results.md").read_text()
+    for table in (params.METRICS, params.BOOKKEEPING):
+        for name, (unit, description) in table.items():
+            assert f"| `{name}` | {unit or '-'} | {description} |" in text, name

@@ -611,6 +611,8 @@ def test_ctrl_c_stops_cleanly_keeps_finished_chunks_and_prints_the_resume_comman
     kept = cases_in_parts(out)
     assert 300 <= kept < len(want)
     assert not (out / "cases.parquet").exists()
+    # It says how many cases are saved (not the last progress line's count).
+    assert f"interrupted: {kept:,} of {len(want):,} cases are saved in {out / 'parts'}/" in stderr
     match = re.search(r"Resume with:\s*\n\s*(impulse-sweep run .+)$", stderr, re.M)
     assert match, stderr
     command = shlex.split(match[1])
