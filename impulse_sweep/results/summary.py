@@ -140,6 +140,11 @@ def _quantity(value: Any, unit: str) -> str:
     return f"{text} {unit}" if unit else text
 
 
+def _value(value: Any) -> str:
+    """A swept value as the config writes it (true / false for flags)."""
+    return str(value).lower() if isinstance(value, bool | np.bool_) else format_value(value)
+
+
 def summary_text(summary: Summary) -> str:
     """The summary as plain text, one section per paragraph."""
     counts = ", ".join(f"{n} {name}" for name, n in summary.counts.items())
@@ -157,9 +162,9 @@ def summary_text(summary: Summary) -> str:
         for a in summary.axes:
             unit = f" ({a.unit})" if a.unit else ""
             if a.values:
-                shown = ", ".join(format_value(v) for v in a.values)
+                shown = ", ".join(_value(v) for v in a.values)
             else:
-                shown = f"{format_value(a.low)} .. {format_value(a.high)}"
+                shown = f"{_value(a.low)} .. {_value(a.high)}"
             lines.append(f"  {a.column:<{width}}  {a.count} value(s){unit}: {shown}")
     else:
         lines.append("swept: nothing (one case)")
