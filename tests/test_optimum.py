@@ -551,7 +551,7 @@ def test_pareto_infeasible_and_bad_input(diverging, tmp_path):
     result = invoke("pareto", diverging, "--minimize", "peak_err_x")
     assert result.exit_code == 2 and "a front needs two or more objectives" in result.output
     result = invoke(*base, "--out", tmp_path / "front.xlsx")
-    assert result.exit_code == 2 and "unsupported table format '.xlsx'" in result.output
+    assert result.exit_code == 2 and "unsupported data format '.xlsx'" in result.output
     result = invoke(*base, "--plot", tmp_path / "front.jpg")
     assert result.exit_code == 2 and "--plot" in result.output and "'.jpg'" in result.output
     assert not list(tmp_path.iterdir())  # nothing written

@@ -17,7 +17,6 @@ columns, selections) is `impulse_sweep.results`.
 from .common import (
     DPI,
     FIGURE_FORMATS,
-    TABLE_FORMATS,
     check_figure_path,
     check_table_path,
     new_figure,
@@ -75,7 +74,6 @@ __all__ = [
     "PAPER_K",
     "PAPER_SAMPLING_TIME",
     "TABLE2_COLUMNS",
-    "TABLE_FORMATS",
     "BoundZone",
     "CaseRuns",
     "ContourPlot",

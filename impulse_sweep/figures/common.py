@@ -18,9 +18,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..errors import OutputError
+from ..outputs import EXTENSIONS, Kind, output_format
 
-FIGURE_FORMATS = (".png", ".svg", ".pdf")
-TABLE_FORMATS = (".csv", ".parquet")
+FIGURE_FORMATS = tuple(EXTENSIONS[Kind.figure])  # .png, .svg, .pdf
 DPI = 150
 
 
@@ -33,20 +33,14 @@ def new_figure(figsize: tuple[float, float] = (6.4, 4.8)) -> Figure:
 
 def check_figure_path(path: Path | None, what: str = "out") -> None:
     """OutputError unless `path` (None: no path given) ends in .png, .svg or .pdf."""
-    if path is not None and Path(path).suffix.lower() not in FIGURE_FORMATS:
-        raise OutputError(
-            f"{what} {path}: unsupported figure format {Path(path).suffix or '(none)'!r}; "
-            f"use one of {', '.join(FIGURE_FORMATS)}"
-        )
+    if path is not None:
+        output_format(path, Kind.figure, what)
 
 
 def check_table_path(path: Path | None, what: str = "out") -> None:
-    """OutputError unless `path` (None: no path given) ends in .csv or .parquet."""
-    if path is not None and Path(path).suffix.lower() not in TABLE_FORMATS:
-        raise OutputError(
-            f"{what} {path}: unsupported table format {Path(path).suffix or '(none)'!r}; "
-            f"use one of {', '.join(TABLE_FORMATS)}"
-        )
+    """OutputError unless `path` (None: no path given) is a data file: .parquet or .csv."""
+    if path is not None:
+        output_format(path, Kind.data, what)
 
 
 @contextlib.contextmanager
@@ -80,7 +74,7 @@ def save_table(frame: pd.DataFrame, path: str | Path) -> Path:
     path = Path(path)
     check_table_path(path, "table")
     with _writing(path):
-        if path.suffix.lower() == ".csv":
+        if output_format(path, Kind.data) == "csv":
             frame.to_csv(path, index=False)
         else:
             frame.to_parquet(path, index=False)
