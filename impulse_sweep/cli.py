@@ -8,6 +8,8 @@ option ("--where 'x=1': ...").
 
 from __future__ import annotations
 
+import _thread
+import contextlib
 import functools
 import inspect
 import json
@@ -178,7 +180,7 @@ def run(
     if not quiet and todo and not runner.engine_compiled():
         typer.echo("compiling the engine (first run on this machine only) ...", err=True)
     reporter = _progress(quiet)
-    with reporter as progress:
+    with reporter as progress, _interrupts_not_lost():
         try:
             summary = runner.run(
                 space, out, jobs=jobs, backend=backend, scheduler=scheduler,
@@ -224,6 +226,25 @@ def _duration(seconds: float) -> str:
     if seconds < 3600:
         return f"{seconds // 60} min {seconds % 60} s"
     return f"{seconds // 3600} h {seconds % 3600 // 60} min"
+
+
+@contextlib.contextmanager
+def _interrupts_not_lost():
+    """Ctrl-C that lands in a weakref callback or __del__ (the pool's clean-up) is swallowed
+    there with an "Exception ignored" traceback; deliver it to the main thread instead."""
+    default = sys.unraisablehook
+
+    def hook(unraisable):
+        if issubclass(unraisable.exc_type, KeyboardInterrupt):  # raised at the next bytecode
+            threading.Thread(target=_thread.interrupt_main, daemon=True).start()
+        else:
+            default(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = default
 
 
 class _progress:

@@ -575,3 +575,26 @@ def test_a_law_s_unused_gains_are_allowed_and_recorded(tmp_path):
     assert (rows["zeta2"] == 1.0).all() and (rows["ki1"] == 0.0).all()
     assert rows.loc[rows["law"] == "feedforward", "correction_impulse"].item() == 0.0
     assert (rows.loc[rows["law"] != "feedforward", "correction_impulse"] > 0).all()
+
+
+def test_a_ctrl_c_swallowed_in_a_callback_still_interrupts_the_run():
+    # Python prints "Exception ignored" and drops a KeyboardInterrupt raised in a weakref
+    # callback or __del__; during a run it is delivered to the main thread instead.
+    import time
+    import weakref
+
+    from impulse_sweep.cli import _interrupts_not_lost
+
+    class Thing:
+        pass
+
+    def interrupted(_):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt), _interrupts_not_lost():
+        thing = Thing()
+        ref = weakref.ref(thing, interrupted)  # noqa: F841 (the callback needs the ref alive)
+        del thing  # the callback raises; the hook re-delivers it
+        time.sleep(1.0)  # interrupted here, long before the second
+        pytest.fail("the interrupt was lost")
+    assert sys.unraisablehook is sys.__unraisablehook__
