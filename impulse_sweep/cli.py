@@ -235,8 +235,10 @@ def _interrupts_not_lost():
     default = sys.unraisablehook
 
     def hook(unraisable):
-        if issubclass(unraisable.exc_type, KeyboardInterrupt):  # raised at the next bytecode
-            threading.Thread(target=_thread.interrupt_main, daemon=True).start()
+        if issubclass(unraisable.exc_type, KeyboardInterrupt):
+            # From another thread, a moment later: raised in the main thread's own code, not
+            # back inside this hook (interrupt_main acts at once when called from there).
+            threading.Timer(0.05, _thread.interrupt_main).start()
         else:
             default(unraisable)
 

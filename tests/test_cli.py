@@ -591,10 +591,11 @@ def test_a_ctrl_c_swallowed_in_a_callback_still_interrupts_the_run():
     def interrupted(_):
         raise KeyboardInterrupt
 
+    before = sys.unraisablehook
     with pytest.raises(KeyboardInterrupt), _interrupts_not_lost():
         thing = Thing()
         ref = weakref.ref(thing, interrupted)  # noqa: F841 (the callback needs the ref alive)
         del thing  # the callback raises; the hook re-delivers it
         time.sleep(1.0)  # interrupted here, long before the second
         pytest.fail("the interrupt was lost")
-    assert sys.unraisablehook is sys.__unraisablehook__
+    assert sys.unraisablehook is before
