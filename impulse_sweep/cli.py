@@ -403,6 +403,15 @@ ResultsDir = Annotated[
     Path,
     typer.Argument(help="A results directory of `impulse-sweep run` (or a cases .parquet)."),
 ]
+StatOption = Annotated[
+    str | None,
+    typer.Option(
+        metavar="STAT",
+        help="Rank design points, not cases: each metric's statistic over a point's samples "
+        "(max = worst case, mean, min, pNN e.g. p95); a point with a diverged sample is "
+        "diverged.",
+    ),
+]
 WhereOption = Annotated[
     list[str] | None,
     typer.Option(
@@ -458,6 +467,7 @@ def contour(
         ),
     ] = None,
     out: FigureOut = None,
+    stat: StatOption = None,
 ) -> None:
     """Contours of a metric over K and sampling time (Figs. 13-15) into RESULTS_DIR/figures/.
 
@@ -467,7 +477,8 @@ def contour(
     from .figures import contour_figures, save_figure
     from .results import load_results
 
-    figures = contour_figures(load_results(results_dir), metric=metric, x=x, y=y,
+    figures = contour_figures(load_results(results_dir).at_design_points(stat), metric=metric,
+                              x=x, y=y,
                               where=where or [], per_joint=per_joint, out=out,
                               bounds=bound or [])  # fmt: skip
     for path, figure in figures.items():
@@ -496,6 +507,7 @@ def best(
         ),
     ] = None,
     json_: JsonFlag = False,
+    stat: StatOption = None,
 ) -> None:
     """The best ok case: least (or greatest) METRIC among those meeting every --subject-to.
 
@@ -508,7 +520,7 @@ def best(
 
     if (minimize is None) == (maximize is None):
         raise InputError("--minimize or --maximize: give exactly one objective")
-    results = load_results(results_dir)
+    results = load_results(results_dir).at_design_points(stat)
     choices = best_cases(results, minimize=minimize, maximize=maximize,
                          subject_to=subject_to or [], where=where or [],
                          by=_split(by))  # fmt: skip
@@ -546,6 +558,7 @@ def pareto(
         Path | None,
         typer.Option(help="Draw the first two objectives, front highlighted: .png, .svg, .pdf."),
     ] = None,
+    stat: StatOption = None,
 ) -> None:
     """The exact Pareto front of the ok cases over two or more objectives.
 
@@ -569,7 +582,7 @@ def pareto(
         raise InputError("--minimize, --maximize: a front needs two or more objectives")
     check_table_path(out)
     check_figure_path(plot, "plot")
-    results = load_results(results_dir)
+    results = load_results(results_dir).at_design_points(stat)
     front = pareto_cases(results, minimize=minimize or [], maximize=maximize or [],
                          subject_to=subject_to or [], where=where or [])  # fmt: skip
     if not front.feasible:
@@ -623,21 +636,48 @@ def table(
     out: Annotated[
         Path | None, typer.Option(help="Also write the table here: .md, .csv or .tex.")
     ] = None,
+    by: Annotated[
+        list[str] | None,
+        typer.Option(metavar="PATH,...", help="Statistics per group of these columns or config "
+                     "paths [default with --stat: the sweep's axes, one row per design point]."),
+    ] = None,
+    stat: Annotated[
+        str | None,
+        typer.Option(metavar="STAT,...", help="Statistics over each group's ok cases: mean, "
+                     "std, min, max, pNN (percentile, e.g. p05, p50, p95), comma-separated."),
+    ] = None,
+    metric: Annotated[
+        list[str] | None,
+        typer.Option(metavar="M,...", help="The metrics of --by/--stat [default: peak errors "
+                     "and correction impulse]."),
+    ] = None,
 ) -> None:
-    """The paper's Table 2 (peak errors, correction impulse and its ratio to the total), or
-    any columns of any cases, sorted."""
+    """The paper's Table 2 (peak errors, correction impulse and its ratio to the total), any
+    columns of any cases sorted, or statistics per design point (--by, --stat)."""
     from .figures import format_table, save_text, table2
     from .figures.tables import table_formats
     from .results import load_results
+    from .results.select import aggregate, select
 
     shown, _ = table_formats(format_, out)  # bad formats before reading anything
     names = [c.strip() for text in columns or [] for c in text.split(",") if c.strip()]
-    table = table2(load_results(results_dir), where=where or [], all_rows=all_, sort=sort,
-                   descending=desc, top=top, columns=names)  # fmt: skip
-    text = format_table(table.frame, shown)
+    results = load_results(results_dir)
+    if by or stat:
+        groups = [c.strip() for text in by or [] for c in text.split(",") if c.strip()]
+        metrics = [c.strip() for text in metric or [] for c in text.split(",") if c.strip()]
+        cases, _ = select(results.cases, where or [])
+        frame = aggregate(cases, groups or results.swept_columns,
+                          metrics or ["peak_err_x", "peak_err_y", "peak_err_phi",
+                                      "correction_impulse"], stat or "mean")  # fmt: skip
+        notes = []
+    else:
+        table = table2(results, where=where or [], all_rows=all_, sort=sort,
+                       descending=desc, top=top, columns=names)  # fmt: skip
+        frame, notes = table.frame, table.notes
+    text = format_table(frame, shown)
     if out is not None:
         save_text(text, out)  # in its extension's format: table_formats refuses another
-    for note in table.notes:
+    for note in notes:
         typer.echo(f"note: {note}", err=True)
     typer.echo(text, nl=False)
 

@@ -217,7 +217,8 @@ def contour_grid(
         case_id=flat_ids.reshape(shape),
         x_label=x_label,
         y_label=axis_label(y_column),
-        label=f"{describe(metric_column)} ({unit})" if unit else describe(metric_column),
+        label=f"{results.describe(metric_column)} ({unit})" if unit else results.describe(
+            metric_column),  # fmt: skip
         pinned=pinned,
         bounds=tuple(zones),
         optimum=optimum,
@@ -403,12 +404,12 @@ def draw_contours(
         raise ValueError(f"axes: need {len(grids)} axes, got {len(axes)}")
     where_text = _slice_text(grids[0].pinned)
     suffix = f" [{where_text}]" if where_text else ""
-    if len(grids) == 1 and len(results.name + describe(grids[0].metric) + suffix) > 48:
+    if len(grids) == 1 and len(results.name + results.describe(grids[0].metric) + suffix) > 48:
         suffix = "\n" + suffix.lstrip()  # a long slice on a line of its own
     if len(grids) == 1:
-        titles = [f"{results.name}: {describe(grids[0].metric)}{suffix}"]
+        titles = [f"{results.name}: {results.describe(grids[0].metric)}{suffix}"]
     else:
-        titles = [describe(g.metric) for g in grids]
+        titles = [results.describe(g.metric) for g in grids]
         common = _common_title([g.metric for g in grids])
         axes[0].get_figure().suptitle(f"{results.name}: {common}{suffix}")
     return [plot_contour(g, ax=a, title=t) for g, a, t in zip(grids, axes, titles, strict=True)]

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pandas as pd
@@ -16,6 +16,7 @@ import yaml
 
 from .. import config as cfg
 from ..cases import label_column
+from ..core.layout import METRIC_NAMES
 from ..errors import ResultsError
 from ..runner import CASES_FILE, CONFIG_FILE, MANIFEST_FILE
 
@@ -28,6 +29,7 @@ class Results:
     cases: pd.DataFrame  # one row per case (cases.parquet)
     manifest: dict  # {} for a table read on its own
     config: dict  # config.yaml as run ({} when absent)
+    stat: str | None = None  # the statistic the metrics are over samples (at_design_points)
 
     @property
     def name(self) -> str:
@@ -37,6 +39,23 @@ class Results:
     def directory(self) -> Path:
         """The directory of the results (that of the table, for a table read on its own)."""
         return self.path if self.path.is_dir() else self.path.parent
+
+    def at_design_points(self, stat: str | None) -> Results:
+        """These results with one row per design point: each metric's `stat` (max, mean,
+        p95, ...) over the point's samples (`select.design_points`); unchanged for None."""
+        if stat is None:
+            return self
+        from .select import design_points
+
+        cases = design_points(self.cases, self.swept_columns, stat)
+        return replace(self, cases=cases, stat=stat)
+
+    def describe(self, column: str) -> str:
+        """A column's description; a metric at design points says its statistic ('p95 of')."""
+        from .columns import describe
+
+        return f"{self.stat} of {describe(column)}" if self.stat and column in METRIC_NAMES else (
+            describe(column))  # fmt: skip
 
     @property
     def swept_columns(self) -> list[str]:

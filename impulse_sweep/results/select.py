@@ -27,6 +27,7 @@ import yaml
 from pandas.core.groupby import DataFrameGroupBy
 
 from .. import config as cfg
+from ..core.layout import METRIC_NAMES
 from ..errors import ResultsError, SelectionError
 from .columns import (
     ATOL,
@@ -43,6 +44,7 @@ __all__ = [
     "STAT_FORMS",
     "Constraint",
     "aggregate",
+    "design_points",
     "by_columns",
     "group_by",
     "numeric_column",
@@ -275,3 +277,42 @@ def aggregate(
         for s in stats:
             table[f"{column}_{s}"] = computed[s][column].astype(float)
     return table.reset_index(drop=not keys)
+
+
+def design_points(
+    cases: pd.DataFrame, design: Sequence[str], stat: str, metrics: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """One row per design point: each metric's `stat` over the point's samples.
+
+    `design` names the columns that make a design point (a sampled sweep's grid and zip
+    axes). The metrics (default: every metric column present) become their statistic over the
+    point's ok samples, as `aggregate` computes it; a column that varies within a point
+    (`sample_id`, the sampled values, wall times) is dropped, a constant one kept. A point is
+    ok only when every one of its samples is: a diverged sample has no error or impulse to
+    take a statistic of, and a robust design must not diverge; it is "diverged" (or "error")
+    otherwise. Its case_id is its first case's, so ties still go to the lowest case_id;
+    `n_ok` and `n_diverged` count its samples. Rows are sorted by the design columns.
+    """
+    (stat,) = parse_stats(stat)
+    keys = by_columns(cases, design)
+    metrics = [c for c in (metrics or METRIC_NAMES) if c in cases.columns]
+    table = aggregate(cases, keys, metrics, stat)
+    hashed = cases.assign(**{c: hashable(cases[c]) for c in keys}).reset_index(drop=True)
+    if keys:
+        groups = hashed.groupby(keys, sort=True, dropna=False)
+        first = groups.apply(lambda g: g.index[0], include_groups=False).to_numpy()
+        size = groups.size().to_numpy()
+        spread = groups.nunique(dropna=False).max()
+    else:
+        first, size = np.array([0]), np.array([len(cases)])
+        spread = hashed.nunique(dropna=False)
+    varying = set(spread.index[spread > 1]) - {"case_id"}  # the first case's id is kept
+    kept = [c for c in cases.columns if c not in {*metrics, *varying, "status", "n_ok"}]
+    out = cases.reset_index(drop=True).iloc[first][kept].reset_index(drop=True)
+    for m in metrics:
+        out[m] = table[f"{m}_{stat}"].to_numpy()
+    n_ok, n_diverged = table["n_ok"].to_numpy(), table["n_diverged"].to_numpy()
+    out["status"] = np.where(n_ok == size, "ok", np.where(n_ok + n_diverged == size,
+                                                         "diverged", "error"))  # fmt: skip
+    out["n_ok"], out["n_diverged"] = n_ok, n_diverged
+    return out
