@@ -23,6 +23,7 @@ import warnings
 from pathlib import Path
 from typing import Annotated
 
+import pandas as pd
 import typer
 
 from .api import load_space
@@ -559,6 +560,11 @@ def pareto(
         typer.Option(help="Draw the first two objectives, front highlighted: .png, .svg, .pdf."),
     ] = None,
     stat: StatOption = None,
+    by: Annotated[
+        list[str] | None,
+        typer.Option(metavar="COLS", help="One front per group of these columns (e.g. "
+                     "controller.law), all drawn on one --plot."),
+    ] = None,
 ) -> None:
     """The exact Pareto front of the ok cases over two or more objectives.
 
@@ -573,16 +579,38 @@ def pareto(
         format_table,
         front_figure,
         front_table,
+        fronts_figure,
         save_figure,
         save_table,
     )
-    from .results import load_results, pareto_cases
+    from .results import load_results, pareto_cases, pareto_fronts_by
 
     if len(minimize or []) + len(maximize or []) < 2:
         raise InputError("--minimize, --maximize: a front needs two or more objectives")
     check_table_path(out)
     check_figure_path(plot, "plot")
     results = load_results(results_dir).at_design_points(stat)
+    groups = [c.strip() for text in by or [] for c in text.split(",") if c.strip()]
+    if groups:
+        fronts = pareto_fronts_by(results, groups, minimize=minimize or [],
+                                  maximize=maximize or [], subject_to=subject_to or [],
+                                  where=where or [])  # fmt: skip
+        rows = [front_table(results, f).assign(**dict(zip(groups, key, strict=True)))
+                for key, f in fronts.items() if f.feasible]  # fmt: skip
+        if not rows:
+            typer.echo("INFEASIBLE: no group has a case meeting the constraints", err=True)
+            raise typer.Exit(code=1)
+        if out is not None:
+            front_rows = pd.concat([f.front for f in fronts.values()], ignore_index=True)
+            typer.echo(f"{save_table(front_rows, out)}: {len(front_rows)} case(s)", err=True)
+        if plot is not None:
+            path, figure = fronts_figure(results, fronts, groups, plot)
+            typer.echo(f"{save_figure(figure, path)}", err=True)
+        if out is None:
+            table = pd.concat(rows, ignore_index=True)
+            typer.echo(format_table(table[[*groups, *table.columns[:-len(groups)]]], "md"),
+                       nl=False)  # fmt: skip
+        return
     front = pareto_cases(results, minimize=minimize or [], maximize=maximize or [],
                          subject_to=subject_to or [], where=where or [])  # fmt: skip
     if not front.feasible:

@@ -40,8 +40,10 @@ from impulse_sweep.results import (
     load_results,
     pareto_cases,
     pareto_front,
+    pareto_fronts_by,
     pareto_mask,
 )
+from impulse_sweep.results.load import Results
 
 # --- The plain references --------------------------------------------------------------------
 
@@ -667,3 +669,26 @@ def test_contour_bound_cli(diverging, tmp_path):
     assert "--bound 'correction_impulse <== 1': the bound '= 1' is not a number" in result.output
     result = invoke(*args, "--bound", "nope <= 1")
     assert result.exit_code == 2 and "--bound 'nope <= 1': column 'nope'" in result.output
+
+
+def test_pareto_by_gives_each_group_its_own_front(tmp_path):
+    # One front per group equals the front of that group alone.
+    rng = np.random.default_rng(3)
+    n = 300
+    cases = pd.DataFrame({
+        "case_id": np.arange(n), "status": np.where(rng.random(n) < 0.1, "diverged", "ok"),
+        "law": rng.choice(["impulse", "pid", "computed_torque"], n),
+        "peak_err_x": rng.random(n), "correction_impulse": rng.random(n),
+    })  # fmt: skip
+    results = Results(tmp_path, cases, {}, {})
+    fronts = pareto_fronts_by(results, ["law"], minimize=["peak_err_x", "correction_impulse"])
+    assert sorted(k[0] for k in fronts) == ["computed_torque", "impulse", "pid"]
+    for (law,), front in fronts.items():
+        alone = pareto_cases(Results(tmp_path, cases[cases["law"] == law], {}, {}),
+                             minimize=["peak_err_x", "correction_impulse"])  # fmt: skip
+        assert front.front["case_id"].tolist() == alone.front["case_id"].tolist()
+        ok = cases[(cases["law"] == law) & (cases["status"] == "ok")]
+        keys = ok[["peak_err_x", "correction_impulse"]].to_numpy()
+        brute = [c for c, k in zip(ok["case_id"], keys, strict=True)
+                 if not any((o <= k).all() and (o < k).any() for o in keys)]  # fmt: skip
+        assert sorted(front.front["case_id"]) == sorted(brute)

@@ -40,8 +40,10 @@ from .front import (
     front_figure,
     front_table,
     front_title,
+    fronts_figure,
     key_table,
     plot_front,
+    plot_fronts,
     point_labels,
 )
 from .sensitivity import plot_sensitivity
@@ -94,6 +96,8 @@ __all__ = [
     "file_runs",
     "format_table",
     "front_figure",
+    "fronts_figure",
+    "plot_fronts",
     "front_table",
     "front_title",
     "key_table",

@@ -263,3 +263,63 @@ def front_table(results: Results, front: Front) -> pd.DataFrame:
         if table[column].dtype == object:
             table[column] = hashable(table[column]).map(format_value)
     return table.rename(columns={"case_id": "case"}).reset_index(drop=True)
+
+
+def plot_fronts(
+    fronts: dict[str, Front], *, ax: Axes | None = None, title: str | None = None,
+    log: tuple[bool, bool] = (True, False),
+) -> list[Line2D]:
+    """Several fronts on one axes (e.g. one per controller law), each with its group's cases
+    faint in the same colour; returns the fronts' lines. Logarithmic x by default: the
+    groups' errors often span decades. The view frames the fronts; the cases it leaves out
+    are counted in the title."""
+    if ax is None:
+        ax = new_figure((7.0, 5.0)).add_subplot()
+    first = next(iter(fronts.values()))
+    (a, sense_a), (b, sense_b) = ((o.column, o.sense.value) for o in first.objectives[:2])
+    lines = []
+    for k, (label, front) in enumerate(fronts.items()):
+        color = f"C{k}"
+        pool = front.candidates[front.candidates["feasible"]]
+        ax.scatter(pool[a], pool[b], s=10, color=color, alpha=0.25, linewidths=0, zorder=1)
+        (line,) = ax.plot(
+            front.front[a], front.front[b], "-o", color=color, lw=1.6, ms=4, zorder=3,
+            label=f"{label} ({len(front.front)} of {len(pool)})",
+        )  # fmt: skip
+        lines.append(line)
+    if log[0]:
+        ax.set_xscale("log")
+    if log[1]:
+        ax.set_yscale("log")
+    points = pd.concat([f.front[[a, b]] for f in fronts.values()], ignore_index=True)
+    pool = pd.concat([f.candidates.loc[f.candidates["feasible"], [a, b]]
+                      for f in fronts.values()], ignore_index=True)  # fmt: skip
+    limits = [_view(points[c].to_numpy(float), pool[c].to_numpy(float), s, lg)
+              for c, s, lg in zip((a, b), (sense_a, sense_b), log, strict=True)]  # fmt: skip
+    ax.set_xlim(*limits[0])
+    ax.set_ylim(*limits[1])
+    outside = ((pool[a] < limits[0][0]) | (pool[a] > limits[0][1])
+               | (pool[b] < limits[1][0]) | (pool[b] > limits[1][1])).sum()  # fmt: skip
+    ax.set_xlabel(f"{axis_label(a)}, {sense_a}d")
+    ax.set_ylabel(f"{axis_label(b)}, {sense_b}d")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, title="front (points of cases)", title_fontsize=8)
+    if title is not None:
+        beyond = f"\n({outside} case(s) outside the view)" if outside else ""
+        ax.set_title(title + beyond, fontsize=10)
+    return lines
+
+
+def fronts_figure(
+    results: Results, fronts: dict[tuple, Front], by: Sequence[str], out: Path | None = None
+) -> tuple[Path, Figure]:
+    """The figure of `impulse-sweep pareto --by COLS --plot` and its file (nothing written)."""
+    check_figure_path(out, "plot")
+    labels = {", ".join(format_value(v) for v in key): f for key, f in fronts.items()}
+    first = next(iter(fronts.values()))
+    a, b = (o.column for o in first.objectives[:2])
+    figure = new_figure((7.0, 5.0))
+    plot_fronts(labels, ax=figure.add_subplot(),
+                title=f"{results.name}: Pareto fronts by {', '.join(by)}")  # fmt: skip
+    default = results.directory / "figures" / f"pareto_{a}_{b}_by_{'_'.join(by)}.png"
+    return Path(out or default), figure

@@ -39,6 +39,7 @@ from .optimum import (
     objectives_of,
     pareto_cases,
     pareto_front,
+    pareto_fronts_by,
     pareto_mask,
     short_names,
 )
@@ -87,6 +88,7 @@ __all__ = [
     "numeric_column",
     "objectives_of",
     "pareto_cases",
+    "pareto_fronts_by",
     "pareto_front",
     "pareto_mask",
     "parse_constraint",

@@ -383,6 +383,30 @@ def pareto_cases(
     return pareto_front(frame, objectives, constraints_of(frame, subject_to))
 
 
+def pareto_fronts_by(
+    results: Results,
+    by: Sequence[str],
+    *,
+    minimize: Sequence[str] = (),
+    maximize: Sequence[str] = (),
+    subject_to: Sequence[str] = (),
+    where: Sequence[str] = (),
+) -> dict[tuple, Front]:
+    """`impulse-sweep pareto --by COLS`: the front of each group of the `by` columns (e.g. one
+    per controller law), keyed by the group's values in the order the groups sort."""
+    frame, _ = select(results.cases, where)
+    objectives = objectives_of(frame, minimize, maximize)
+    constraints = constraints_of(frame, subject_to)
+    keys = by_columns(frame, by)
+    groups = frame.assign(**{c: hashable(frame[c]) for c in keys}).groupby(keys, sort=True)
+    return {
+        key if isinstance(key, tuple) else (key,): pareto_front(
+            frame.loc[part.index], objectives, constraints
+        )
+        for key, part in groups
+    }
+
+
 # --- What to show of a case ------------------------------------------------------------------
 
 
