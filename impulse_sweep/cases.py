@@ -262,10 +262,12 @@ def resolve(table: pd.DataFrame) -> pd.DataFrame:
     """Fill defaults that depend on other fields: the registry's `default_from` (t_end, the
     rotor inertia) and K_i = C_i / I_i."""
     for param in params.PARAMS:
-        if param.default_from:
-            source = params.BY_PATH[param.default_from].columns
-            for column, default in zip(param.columns, source, strict=True):
-                table[column] = table[column].astype(float).fillna(table[default])
+        for source in param.sources:  # in order: the first non-null source wins
+            for j, column in enumerate(param.columns):
+                table[column] = table[column].astype(float).fillna(_source(table, source, j))
+    for j in (1, 2, 3):  # J_m = 0 where not given (after it gave the rotor inertia's default)
+        column = f"drive_rotor_inertia{j}"
+        table[column] = table[column].astype(float).fillna(0.0)
     for j in (1, 2, 3):
         inertia = table[f"inertia{j}"].astype(float)
         K, C = table[f"K{j}"].astype(float), table[f"C{j}"].astype(float)
@@ -277,6 +279,14 @@ def resolve(table: pd.DataFrame) -> pd.DataFrame:
         if isinstance(param.kind, type):  # choices as plain strings
             table[param.columns[0]] = table[param.columns[0]].astype(str)
     return table
+
+
+def _source(table: pd.DataFrame, source: str, component: int) -> pd.Series:
+    """Component `component` of a leaf or a params.COMPUTED quantity, per case (NaN: unset)."""
+    if source in params.COMPUTED:
+        args, function = params.COMPUTED[source]
+        return function(*(_source(table, a, component) for a in args))
+    return table[params.BY_PATH[source].columns[component]].astype(float)
 
 
 def _kernel_values(param: params.Param, values: pd.Series, component: int) -> np.ndarray:
@@ -293,6 +303,7 @@ KERNEL_CODES = {
     "trajectory.profile": {"quintic": layout.PROFILE_QUINTIC, "cubic": layout.PROFILE_CUBIC},
     "trajectory.elbow": {"up": 1.0, "down": -1.0},
     "controller.impulse_mode": {"instant": layout.IMPULSE_INSTANT, "hold": layout.IMPULSE_HOLD},
+    "drive.model": {"ideal": layout.DRIVE_IDEAL, "dc_motor": layout.DRIVE_DC_MOTOR},
     "controller.law": {
         "impulse": layout.LAW_IMPULSE,
         "feedforward": layout.LAW_FEEDFORWARD,
@@ -353,12 +364,15 @@ def check_table(table: pd.DataFrame, space: CaseSpace, blocks: layout.Blocks) ->
             fail(over, f"arm.centroid{j}", "must lie on its link (0 <= centroid <= length)")
         if table[f"given_both{j}"].any():
             fail(table[f"given_both{j}"], f"damping.K{j}", "K and C are both given for this joint")
-    for param in params.PARAMS:  # a law's gains must be given where that law runs
-        for law in param.required_by:
+    for param in params.PARAMS:  # a law's gains (a motor's constants) where it runs
+        choice = params.BY_PATH[param.required_when].columns[0]
+        for value in param.required_by:
             for column in param.columns:
-                missing = (table["law"] == law).to_numpy() & table[column].isna().to_numpy()
+                missing = (table[choice] == value).to_numpy() & table[column].isna().to_numpy()
                 if missing.any():
-                    fail(missing, param.path, f"required by controller.law = {law}; give it")
+                    rule = f"required by {param.required_when} = {value}; give it"
+                    fail(missing, param.path, rule)
+    _check_drive(table, fail)
     short = table["t_end"] < table["duration"] * (1 - 1e-9)
     if short.any():
         fail(short, "simulation.t_end", "must be at least trajectory.duration")
@@ -377,6 +391,46 @@ def check_table(table: pd.DataFrame, space: CaseSpace, blocks: layout.Blocks) ->
                 (table.index == i),
                 "trajectory",
                 f"the desired path is unreachable or singular (|sin q2| < 1e-6) at t = {t:.6g} s",
+            )
+
+
+def _check_drive(table: pd.DataFrame, fail) -> None:
+    """The drive's and joint's cross-field rules (docs/model.md, section 10)."""
+    dc = (table["drive_model"] == "dc_motor").to_numpy()
+    instant = ((table["law"] == "impulse") & (table["impulse_mode"] == "instant")).to_numpy()
+    if (dc & instant).any():
+        fail(
+            dc & instant,
+            "controller.impulse_mode",
+            "instant needs an ideal drive: a DC motor (drive.model = dc_motor) cannot deliver "
+            "an instantaneous impulse; use controller.impulse_mode = hold",
+        )
+    max_step = table["max_step"].to_numpy(float)
+    for j in (1, 2, 3):
+        L = table[f"inductance{j}"].to_numpy(float)
+        tau = L / table[f"resistance{j}"].to_numpy(float)
+        stiff = dc & (L > 0) & (tau < max_step / 2.5)
+        if stiff.any():
+            first = int(np.flatnonzero(stiff)[0])
+            fail(
+                stiff,
+                f"drive.inductance{j}",
+                f"the electrical time constant L/R = {tau[first]:.3g} s is below "
+                f"simulation.max_step / 2.5 = {max_step[first] / 2.5:.3g} s, where explicit RK4 "
+                "is unstable; set the inductance to 0 (the current follows the voltage at "
+                "once) or simulation.max_step to at most 2.5 L/R",
+            )
+    flexible = table["stiffness1"].notna().to_numpy()
+    for j in (1, 2, 3):
+        rotor = table[f"gear_ratio{j}"].to_numpy(float) ** 2 * table[
+            f"drive_rotor_inertia{j}"
+        ].to_numpy(float)
+        if (flexible & ~(rotor > 0)).any():
+            fail(
+                flexible & ~(rotor > 0),
+                "joint.stiffness",
+                f"flexible joints need a rotor on every joint: give drive.rotor_inertia{j} > 0 "
+                "(B = n^2 J_m), or joint.stiffness = null for rigid joints",
             )
 
 

@@ -108,6 +108,8 @@ Controller = _section("controller")
 Damping = _section("damping", _DampingChecks)
 Payload = _section("payload")
 Disturbance = _section("disturbance")
+Drive = _section("drive")
+Joint = _section("joint")
 
 
 class Range(Section):
@@ -139,6 +141,8 @@ class Config(Section):
     damping: Damping = Field(default_factory=Damping)
     payload: Payload = Field(default_factory=Payload)
     disturbance: Disturbance = Field(default_factory=Disturbance)
+    drive: Drive = Field(default_factory=Drive)
+    joint: Joint = Field(default_factory=Joint)
     sweep: Sweep = Sweep()
 
     @model_validator(mode="after")
@@ -334,9 +338,16 @@ def current_vector(config: Config, base: str) -> list:
     if section == "arm":
         return list(getattr(config.arm_spec(), field))
     value = getattr(getattr(config, section), field)
-    if value is None and params.BY_PATH[base].default_from:  # the leaf it defaults to
-        return current_vector(config, params.BY_PATH[base].default_from)
-    return [None] * 3 if value is None else list(value)
+    value = [None] * 3 if value is None else list(value)
+    for source in params.BY_PATH[base].sources:  # the leaves it defaults to, in order
+        if source in params.COMPUTED:
+            args, function = params.COMPUTED[source]
+            columns = zip(*(current_vector(config, a) for a in args), strict=True)
+            fallback = [None if None in c else function(*c) for c in columns]
+        else:
+            fallback = current_vector(config, source)
+        value = [f if v is None else v for v, f in zip(value, fallback, strict=True)]
+    return value
 
 
 def load(path: Path, overrides: list[str] = ()) -> tuple[Config, dict]:

@@ -42,6 +42,13 @@ class Law(StrEnum):
     computed_torque = "computed_torque"  # M (qdd_d + 2 zeta omega e_dot + omega^2 e) + h + g
 
 
+class DriveModel(StrEnum):
+    """What turns the controller's command into joint torque (docs/model.md, section 10)."""
+
+    ideal = "ideal"  # the commanded torque acts (the paper)
+    dc_motor = "dc_motor"  # a DC motor behind a gear: the command is a voltage
+
+
 class ImpulseMode(StrEnum):
     """How the correction impulse of eq. 20 acts: a rate jump, or a torque held over Ts."""
 
@@ -60,7 +67,9 @@ class Param:
     default : the default as written in YAML; None with `derived` when it depends on others.
     derived : how an unset default is filled (prose, for the docs); "" when `default` is set.
     default_from : the leaf whose resolved value an unset (null) value takes, component by
-        component (the rotor inertia of eq. 20 defaults to the link inertias).
+        component (the rotor inertia of eq. 20 defaults to the link inertias); a tuple is
+        tried in order, the first non-null source winning per component, and a source may be
+        one of the COMPUTED quantities (B = n^2 J_m).
     kind : "real", "bool" or a StrEnum of the allowed strings.
     low, high : the allowed closed range; `low_open` makes the low end exclusive (> low).
     typical : (low, high) of physically plausible values; outside, a warning (likely unit slip).
@@ -71,7 +80,8 @@ class Param:
     optional : the whole leaf may be null (null = the derived default).
     required : no default at all (must be written).
     recorded : written to cases.parquet beside the swept columns even when not swept.
-    required_by : the values of controller.law that need this leaf set (a gain of that law).
+    required_by : the values of `required_when` that need this leaf set (a gain of a law).
+    required_when : the choice leaf whose values `required_by` lists (controller.law).
     """
 
     path: str
@@ -80,7 +90,7 @@ class Param:
     description: str
     default: Any = None
     derived: str = ""
-    default_from: str = ""
+    default_from: str | tuple[str, ...] = ""
     kind: Any = "real"
     low: float | None = None
     high: float | None = None
@@ -94,6 +104,14 @@ class Param:
     required: bool = False
     recorded: bool = False
     required_by: tuple[str, ...] = ()
+    required_when: str = "controller.law"
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        """The leaves (or COMPUTED quantities) an unset value defaults from, in order."""
+        if isinstance(self.default_from, str):
+            return (self.default_from,) if self.default_from else ()
+        return self.default_from
 
     @property
     def section(self) -> str:
@@ -166,7 +184,8 @@ PARAMS: tuple[Param, ...] = (
           default="impulse", kind=Law, block="law", fields=("law",), recorded=True),
     Param("controller.rotor_inertia", _vec("rotor_inertia"), "kg m^2",
           "I of eq. 20, the inertia that scales the correction impulse",
-          derived="the arm's link inertias", default_from="arm.inertia", low=0,
+          derived="B = n^2 J_m where drive.rotor_inertia is given, else the link inertias",
+          default_from=("drive.reflected_inertia", "arm.inertia"), low=0,
           typical=(0, 100), block="law",
           fields=_vec("rotor_inertia"), broadcast=True, optional=True, recorded=True),
     Param("controller.position_gain", ("position_gain",), "1/s",
@@ -217,6 +236,53 @@ PARAMS: tuple[Param, ...] = (
     Param("disturbance.force", _vec("disturbance_force", 2), "N",
           "tip force [fx, fy] of the step disturbance", default=[0.0, 0.0],
           typical=(-1e4, 1e4), block="loads", fields=_vec("disturbance_force", 2)),
+    # The drive (the paper's future work): a motor behind a gear of ratio n at each joint.
+    Param("drive.model", ("drive_model",), "",
+          "ideal: the commanded torque acts; dc_motor: the command is a voltage",
+          default="ideal", kind=DriveModel, block="drive", fields=("drive_model",),
+          recorded=True),
+    Param("drive.gear_ratio", _vec("gear_ratio"), "", "n, motor turns per joint turn",
+          default=[1.0, 1.0, 1.0], low=0, low_open=True, typical=(1, 1000), block="drive",
+          fields=_vec("gear_ratio"), broadcast=True, recorded=True),
+    Param("drive.rotor_inertia", _vec("drive_rotor_inertia"), "kg m^2",
+          "J_m, motor side (rotor, wave generator); B = n^2 J_m at the joint",
+          derived="0 (no rotor), null per joint too", low=0, typical=(0, 1e-2), block="drive",
+          fields=_vec("drive_rotor_inertia"), broadcast=True, nullable=True, optional=True,
+          recorded=True),
+    Param("drive.friction", _vec("friction"), "N m s/rad",
+          "b_m, viscous, motor side; b = n^2 b_m at the joint", default=[0.0, 0.0, 0.0],
+          low=0, typical=(0, 1e-1), block="drive", fields=_vec("friction"), broadcast=True,
+          recorded=True),
+    Param("drive.torque_constant", _vec("torque_constant"), "N m/A",
+          "k_t (required by dc_motor)", derived="none (required by dc_motor)", low=0,
+          low_open=True, typical=(1e-3, 10), block="drive", fields=_vec("torque_constant"),
+          broadcast=True, optional=True, recorded=True, required_by=("dc_motor",),
+          required_when="drive.model"),
+    Param("drive.back_emf", _vec("back_emf"), "V s/rad", "k_b (required by dc_motor)",
+          derived="none (required by dc_motor)", low=0, low_open=True, typical=(1e-3, 10),
+          block="drive", fields=_vec("back_emf"), broadcast=True, optional=True, recorded=True,
+          required_by=("dc_motor",), required_when="drive.model"),
+    Param("drive.resistance", _vec("resistance"), "ohm",
+          "R, terminal resistance (required by dc_motor)",
+          derived="none (required by dc_motor)", low=0, low_open=True, typical=(1e-3, 1e3),
+          block="drive", fields=_vec("resistance"), broadcast=True, optional=True,
+          recorded=True, required_by=("dc_motor",), required_when="drive.model"),
+    Param("drive.inductance", _vec("inductance"), "H",
+          "L; 0: the current follows the voltage at once", default=[0.0, 0.0, 0.0], low=0,
+          typical=(0, 1), block="drive", fields=_vec("inductance"), broadcast=True,
+          recorded=True),
+    Param("drive.voltage_limit", ("voltage_limit",), "V", "the voltage V is clipped to +-this",
+          derived="none (no limit)", low=0, low_open=True, typical=(0.1, 1e4), block="drive",
+          fields=("voltage_limit",), optional=True, recorded=True),
+    # The joint between the drive and the link: a torsional spring (Spong's model).
+    Param("joint.stiffness", _vec("stiffness"), "N m/rad",
+          "k, link side; null: rigid joints", derived="none (rigid)", low=0, low_open=True,
+          typical=(1, 1e8), block="drive", fields=_vec("stiffness"), broadcast=True,
+          optional=True, recorded=True),
+    Param("joint.damping", _vec("joint_damping"), "N m s/rad",
+          "d, across the spring (flexible joints only)", default=[0.0, 0.0, 0.0], low=0,
+          typical=(0, 1e4), block="drive", fields=_vec("joint_damping"), broadcast=True,
+          recorded=True),
 )  # fmt: skip
 
 BY_PATH: dict[str, Param] = {p.path: p for p in PARAMS}
@@ -227,6 +293,17 @@ SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(p.section for p in PARAMS))
 DERIVED_FIELDS = {
     "sim": ("n_samples", "n_sub"),
     "loads": ("disturbance_step",),
+}
+
+
+# Quantities a default may come from (`default_from`) besides the leaves, per component: the
+# arguments' leaves and the function of their values (NaN/None in, NaN/None out).
+COMPUTED = {
+    # B = n^2 J_m, the rotor inertia reflected to the joint (where drive.rotor_inertia is given)
+    "drive.reflected_inertia": (
+        ("drive.gear_ratio", "drive.rotor_inertia"),
+        lambda n, j: n * n * j,
+    ),
 }
 
 

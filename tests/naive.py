@@ -15,7 +15,10 @@ Written independently of the jitted engine, in the paper's influence-coefficient
 Arm arguments: every model function takes ``arm``, any object with attributes ``length``,
 ``centroid``, ``mass``, ``inertia`` (3-sequences) and ``gravity`` (float), e.g. the ``Arm``
 namedtuple below (``YANG3R`` = Table 1, ``arm_of(case)`` from a case) or
-``impulse_sweep.arm.Arm``. A case is a mapping of the engine's parameter blocks by name
+``impulse_sweep.arm.Arm``. The drive and flexible joints (docs/model.md, section 10) are
+written from their equations on a plain state vector (``drive_derivative``), with the
+reference's own integrals of the resistive loss and the motor's work for the energy balance.
+A case is a mapping of the engine's parameter blocks by name
 (``case["loads"]["payload_force"]``), the field names of ``impulse_sweep.core.layout``;
 ``make_case`` builds one and ``blocks_of`` packs cases into the engine's arrays by name.
 The controller uses the ``model`` arm, the simulated motion the ``plant`` arm.
@@ -285,9 +288,149 @@ def torque_law(case, q, qd, q_d, qd_d, qdd_d, tau_ff, error_sum):
     raise ValueError(f"unknown law {law['law']}")
 
 
-def simulate(case):
-    """Run one case: (metrics (N_METRICS,), status, trajectory (N + 1, N_TRAJECTORY_COLUMNS))."""
+# ---------------------------------------------------------------- the drive and the joint
+# docs/model.md, section 10, written from the equations: the state is a plain vector
+# y = (q, qd, [theta, theta_dot if flexible], [i (3), electrical energy, and the reference's
+# own integrals of R i^2 and tau_m w if a DC motor]); every joint carries a current slot, used
+# where L > 0.
+
+
+def drive_of(case):
+    """The drive of a case at the link side: a dict of flags and 3-vectors."""
+    d = case["drive"]
+    n = _vec(d, "gear_ratio")
+    stiffness = _vec(d, "stiffness")
+    limit = float(d["voltage_limit"])
+    return {
+        "dc": d["drive_model"] == L.DRIVE_DC_MOTOR,
+        "flexible": bool(np.all(np.isfinite(stiffness))),
+        "n": n,
+        "B": n**2 * _vec(d, "drive_rotor_inertia"),
+        "b": n**2 * _vec(d, "friction"),
+        "kt": _vec(d, "torque_constant"),
+        "kb": _vec(d, "back_emf"),
+        "R": _vec(d, "resistance"),
+        "L": _vec(d, "inductance"),
+        "vmax": limit if np.isfinite(limit) else np.inf,
+        "k": stiffness,
+        "d": _vec(d, "joint_damping"),
+    }
+
+
+def _slices(drive):
+    """Where q, qd, theta, theta_dot, i, the energy and the reference's integrals sit in y."""
+    m = 12 if drive["flexible"] else 6
+    return {
+        "q": slice(0, 3), "qd": slice(3, 6), "theta": slice(6, 9), "theta_dot": slice(9, 12),
+        "i": slice(m, m + 3), "energy": m + 3, "resistive": m + 4, "work": m + 5,
+        "size": m + 6 if drive["dc"] else m,
+    }  # fmt: skip
+
+
+def motor_rate(drive, y):
+    """The rate the motor turns at, link side: theta_dot (flexible) or qd."""
+    at = _slices(drive)
+    return y[at["theta_dot"]] if drive["flexible"] else y[at["qd"]]
+
+
+def motor_current(drive, y, V):
+    """i: the state's where L > 0, else the current that follows V at once."""
+    at = _slices(drive)
+    w = motor_rate(drive, y)
+    follows = (V - drive["kb"] * drive["n"] * w) / drive["R"]
+    return np.where(drive["L"] > 0, y[at["i"]], follows)
+
+
+def drive_derivative(case, y, command, disturbed):
+    """dy/dt under the held command (torque, or voltage for a DC motor)."""
+    drive = drive_of(case)
+    at = _slices(drive)
+    arm, loads = arm_of(case, "plant"), case["loads"]
+    q, qd = y[at["q"]], y[at["qd"]]
+    force = np.array([0.0, -loads["payload_force"], 0.0])
+    tau_d = np.zeros(3)
+    if disturbed:
+        force[:2] += _vec(loads, "disturbance_force", 2)
+        tau_d = _vec(loads, "disturbance_torque")
+    # What acts on the links besides the joints' torque: tip force, damping C, disturbance.
+    ext = jacobian(q, arm).T @ force - _vec(loads, "C") * qd + tau_d
+    bias = bias_torques(q, qd, arm) + gravity_torques(q, arm)
+    dy = np.zeros(at["size"])
+    dy[at["q"]] = qd
+    w = motor_rate(drive, y)
+    if drive["dc"]:
+        V = command
+        i = motor_current(drive, y, V)
+        back = drive["kb"] * drive["n"] * w
+        L_ = np.where(drive["L"] > 0, drive["L"], 1.0)
+        dy[at["i"]] = np.where(drive["L"] > 0, (V - drive["R"] * i - back) / L_, 0.0)
+        tau_m = drive["n"] * drive["kt"] * i
+        dy[at["energy"]] = V @ i
+        dy[at["resistive"]] = drive["R"] @ (i * i)
+        dy[at["work"]] = tau_m @ w
+    else:
+        tau_m = command
+    if drive["flexible"]:
+        theta, theta_dot = y[at["theta"]], y[at["theta_dot"]]
+        spring = drive["k"] * (theta - q) + drive["d"] * (theta_dot - qd)
+        dy[at["qd"]] = np.linalg.solve(mass_matrix(q, arm), spring + ext - bias)
+        dy[at["theta"]] = theta_dot
+        dy[at["theta_dot"]] = (tau_m - drive["b"] * theta_dot - spring) / drive["B"]
+    else:
+        M = mass_matrix(q, arm) + np.diag(drive["B"])
+        dy[at["qd"]] = np.linalg.solve(M, tau_m - drive["b"] * qd + ext - bias)
+    return dy
+
+
+def drive_rk4_step(case, y, h, command, disturbed):
+    """One classic RK4 step of the whole state."""
+    k1 = drive_derivative(case, y, command, disturbed)
+    k2 = drive_derivative(case, y + h / 2 * k1, command, disturbed)
+    k3 = drive_derivative(case, y + h / 2 * k2, command, disturbed)
+    k4 = drive_derivative(case, y + h * k3, command, disturbed)
+    return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def start_state(case, q, qd):
+    """q, qd; flexible: the springs hold the plant and payload at rest; DC: so do the currents."""
+    drive = drive_of(case)
+    at = _slices(drive)
+    arm = arm_of(case, "plant")
+    y = np.zeros(at["size"])
+    y[at["q"]], y[at["qd"]] = q, qd
+    weight = np.array([0.0, -case["loads"]["payload_force"], 0.0])
+    hold = gravity_torques(q, arm) - jacobian(q, arm).T @ weight
+    if drive["flexible"]:
+        y[at["theta"]] = q + hold / drive["k"]
+        y[at["theta_dot"]] = qd
+    if drive["dc"]:
+        y[at["i"]] = np.where(drive["L"] > 0, hold / (drive["n"] * drive["kt"]), 0.0)
+    return y
+
+
+def mechanical_energy(case, y):
+    """Links' kinetic and potential energy, the rotors' kinetic energy and the springs'."""
+    drive, arm = drive_of(case), arm_of(case, "plant")
+    at = _slices(drive)
+    q, qd = y[at["q"]], y[at["qd"]]
+    energy = kinetic_energy(q, qd, arm) + potential_energy(q, arm)
+    w = motor_rate(drive, y)
+    energy += 0.5 * drive["B"] @ (w * w)
+    if drive["flexible"]:
+        stretch = y[at["theta"]] - q
+        energy += 0.5 * drive["k"] @ (stretch * stretch)
+    return energy
+
+
+def simulate(case, extras=None):
+    """Run one case: (metrics (N_METRICS,), status, trajectory (N + 1, N_TRAJECTORY_COLUMNS)).
+
+    With a dict `extras`, also fills it with the final state "y" and, for a DC motor, the
+    integrals "resistive" (of sum R i^2) and "work" (of sum tau_m w) and the state "start".
+    """
     plant, sim, law = arm_of(case, "plant"), case["sim"], case["law"]
+    drive = drive_of(case)
+    at = _slices(drive)
     Ts, N, n_sub = sim["sampling_time"], int(sim["n_samples"]), int(sim["n_sub"])
     Ir, lam = _vec(law, "rotor_inertia"), law["position_gain"]
     hold = law["impulse_mode"] == L.IMPULSE_HOLD
@@ -295,13 +438,18 @@ def simulate(case):
     col = {name: i for i, name in enumerate(L.TRAJECTORY_COLUMNS)}
     traj = np.full((N + 1, L.N_TRAJECTORY_COLUMNS), np.nan)
 
-    _, q, qd, _ = desired_state(case, 0.0)
+    _, q0, qd0, _ = desired_state(case, 0.0)
+    y = start_state(case, q0, qd0)
+    if extras is not None:
+        extras["start"] = y.copy()
     error_sum = np.zeros(3)
     err = np.zeros((N + 1, 3))
     corr, ff = np.zeros(3), np.zeros(3)
+    peak = np.zeros(3)
     with np.errstate(all="ignore"):
         for k in range(N + 1):
             t = k * Ts
+            q, qd = y[at["q"]], y[at["qd"]]
             pose_d, q_d, qd_d, qdd_d = desired_state(case, t)
             pose = forward_kinematics(q, plant)
             err[k] = pose_d - pose
@@ -312,14 +460,26 @@ def simulate(case):
             traj[k, col["q_des1"] : col["q_des1"] + 3] = q_d
             traj[k, col["qd1"] : col["qd1"] + 3] = qd
             traj[k, col["qd_des1"] : col["qd_des1"] + 3] = qd_d
+            if drive["flexible"]:
+                traj[k, col["theta1"] : col["theta1"] + 3] = y[at["theta"]]
+            if drive["dc"]:
+                traj[k, col["current1"] : col["current1"] + 3] = np.where(
+                    drive["L"] > 0, y[at["i"]], np.nan
+                )
             if k == N:
                 break
-            tau_ff = feedforward(case, q_d, qd_d, qdd_d)
+            # The controller knows the drive: B qdd_d + b qd_d in the feedforward.
+            tau_ff = feedforward(case, q_d, qd_d, qdd_d) + drive["B"] * qdd_d + drive["b"] * qd_d
             if law["law"] == L.LAW_IMPULSE:
                 imp = Ir * ((qd_d - qd) + lam * (q_d - q))
             else:  # a torque law, held over the interval; its effort is (tau - tau_ff) Ts
                 error_sum = error_sum + (q_d - q) * Ts
                 tau = torque_law(case, q, qd, q_d, qd_d, qdd_d, tau_ff, error_sum)
+                if law["law"] == L.LAW_COMPUTED_TORQUE:  # with M + diag(B), and b qd
+                    e, e_dot = q_d - q, qd_d - qd
+                    omega, zeta = _vec(law, "omega"), _vec(law, "zeta")
+                    ref = qdd_d + 2 * zeta * omega * e_dot + omega**2 * e
+                    tau = tau + drive["B"] * ref + drive["b"] * qd
                 imp = (tau - tau_ff) * Ts
             traj[k, col["tau_ff1"] : col["tau_ff1"] + 3] = tau_ff
             traj[k, col["impulse1"] : col["impulse1"] + 3] = imp
@@ -332,15 +492,35 @@ def simulate(case):
                     tau = tau_ff + imp / Ts
                 else:
                     tau = tau_ff
-                    qd = qd + np.linalg.solve(mass_matrix(q, plant), imp)
+                    if drive["dc"]:
+                        raise ValueError("instant impulse with a DC motor")
+                    if drive["flexible"]:  # on the rotors
+                        y[at["theta_dot"]] = y[at["theta_dot"]] + imp / drive["B"]
+                    else:
+                        M = mass_matrix(q, plant) + np.diag(drive["B"])
+                        y[at["qd"]] = qd + np.linalg.solve(M, imp)
+                command = tau
+                if drive["dc"]:  # the voltage that gives tau at the measured rate
+                    w = motor_rate(drive, y)
+                    V = drive["R"] * tau / (drive["n"] * drive["kt"]) + drive["kb"] * drive["n"] * w
+                    command = np.clip(V, -drive["vmax"], drive["vmax"])
+                    traj[k, col["voltage1"] : col["voltage1"] + 3] = command
+                    traj[k, col["current1"] : col["current1"] + 3] = motor_current(
+                        drive, y, command
+                    )
                 for i in range(n_sub):
                     disturbed = k * n_sub + i >= case["loads"]["disturbance_step"]
-                    q, qd = rk4_step(case, q, qd, h, tau, disturbed)
+                    if drive["dc"]:
+                        peak = np.maximum(peak, np.abs(motor_current(drive, y, command)))
+                    y = drive_rk4_step(case, y, h, command, disturbed)
+                    if drive["dc"]:
+                        peak = np.maximum(peak, np.abs(motor_current(drive, y, command)))
             except np.linalg.LinAlgError:
-                q = qd = np.full(3, np.nan)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.any(
-                np.abs(qd) > L.DIVERGENCE_RATE
-            ):
+                y = np.full_like(y, np.nan)
+            rates = np.concatenate(
+                [y[at["qd"]], y[at["theta_dot"]] if drive["flexible"] else []]
+            )
+            if not np.all(np.isfinite(y)) or np.any(np.abs(rates) > L.DIVERGENCE_RATE):
                 return np.full(L.N_METRICS, np.nan), L.STATUS_DIVERGED, traj
 
         metrics = np.empty(L.N_METRICS)
@@ -353,6 +533,12 @@ def simulate(case):
         metrics[L.FEEDFORWARD_IMPULSE + 3] = ff.sum()
         metrics[L.TOTAL_IMPULSE] = corr.sum() + ff.sum()
         metrics[L.IMPULSE_RATIO] = corr.sum() / metrics[L.TOTAL_IMPULSE]
+        metrics[L.PEAK_CURRENT : L.PEAK_CURRENT + 3] = peak if drive["dc"] else np.nan
+        metrics[L.ELECTRICAL_ENERGY] = y[at["energy"]] if drive["dc"] else np.nan
+    if extras is not None:
+        extras["y"] = y
+        if drive["dc"]:
+            extras["resistive"], extras["work"] = y[at["resistive"]], y[at["work"]]
     return metrics, L.STATUS_OK, traj
 
 
@@ -403,14 +589,32 @@ def make_case(
     disturbance_step=None,
     disturbance_torque=(0.0, 0.0, 0.0),
     disturbance_force=(0.0, 0.0),
+    drive_model=L.DRIVE_IDEAL,
+    gear_ratio=(1.0, 1.0, 1.0),
+    motor_inertia=None,
+    friction=(0.0, 0.0, 0.0),
+    torque_constant=(np.nan,) * 3,
+    back_emf=(np.nan,) * 3,
+    resistance=(np.nan,) * 3,
+    inductance=(0.0, 0.0, 0.0),
+    voltage_limit=np.nan,
+    stiffness=(np.nan,) * 3,
+    joint_damping=(0.0, 0.0, 0.0),
 ):
     """A case (angles in radians); defaults = the paper's Table 1 case, W = 20 N unknown.
 
-    ``plant=None`` means the model ``arm``; ``rotor_inertia=None`` means the model's link
-    inertias; ``disturbance_step=None`` means no disturbance (never reached).
+    ``plant=None`` means the model ``arm``; ``rotor_inertia=None`` means B = n^2 J_m where
+    ``motor_inertia`` (J_m) is given, else the model's link inertias; ``disturbance_step=None``
+    means no disturbance (never reached). The drive: ideal, n = 1, no rotor, rigid joints
+    (NaN stiffness), no voltage limit (NaN).
     """
     if rotor_inertia is None:
-        rotor_inertia = arm.inertia
+        if motor_inertia is None:
+            rotor_inertia = arm.inertia
+        else:
+            rotor_inertia = np.asarray(gear_ratio, float) ** 2 * np.asarray(motor_inertia, float)
+    if motor_inertia is None:
+        motor_inertia = (0.0, 0.0, 0.0)
     if disturbance_step is None:
         disturbance_step = n_samples * n_sub
 
@@ -438,6 +642,14 @@ def make_case(
             **vec("disturbance_force", disturbance_force),
         },
         "sim": {"sampling_time": sampling_time, "n_samples": n_samples, "n_sub": n_sub},
+        "drive": {
+            "drive_model": drive_model, **vec("gear_ratio", gear_ratio),
+            **vec("drive_rotor_inertia", motor_inertia), **vec("friction", friction),
+            **vec("torque_constant", torque_constant), **vec("back_emf", back_emf),
+            **vec("resistance", resistance), **vec("inductance", inductance),
+            "voltage_limit": float(voltage_limit), **vec("stiffness", stiffness),
+            **vec("joint_damping", joint_damping),
+        },
     }  # fmt: skip
 
 

@@ -297,7 +297,7 @@ def assert_trajectories_match(got, expected):
     thus compared at the column's own precision instead of relative to ~0.
     """
     assert got.shape == expected.shape
-    scale = np.nanmax(np.abs(expected), axis=0)
+    scale = np.where(np.isnan(expected), 0.0, np.abs(expected)).max(axis=0)  # NaN columns too
     scale[scale == 0] = 1.0
     for j, name in enumerate(L.TRAJECTORY_COLUMNS):
         assert_allclose(
@@ -319,10 +319,11 @@ def test_engine_matches_reference(name):
     metrics, status, trajectory = run(CASES[name])
     ref_metrics, ref_status, ref_trajectory = reference(name)
     assert status == ref_status == L.STATUS_OK
-    assert np.all(np.isfinite(metrics))
+    assert np.all(np.isfinite(metrics[: L.PEAK_CURRENT]))
+    assert np.all(np.isnan(metrics[L.PEAK_CURRENT :]))  # no motor: no currents, no energy
     # Spec section 8: 1e-9 relative on every metric. atol 1e-12 (m, rad, N m s) only matters
     # for a metric that is ~0; none of these cases has one below 1e-3.
-    close = np.isclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)  # same test as below
+    close = np.isclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12, equal_nan=True)
     differing = [
         f"{metric}: {got!r} vs reference {want!r}"
         for metric, got, want, ok in zip(L.METRIC_NAMES, metrics, ref_metrics, close, strict=True)
@@ -332,8 +333,11 @@ def test_engine_matches_reference(name):
     assert_allclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12)
     assert _nan_pattern_equal(trajectory, ref_trajectory)
     assert_trajectories_match(trajectory, ref_trajectory)
-    # The last row has no control action (spec section 7): NaN tau_ff and impulse.
-    assert np.all(np.isnan(trajectory[-1, 19:])) and np.all(np.isfinite(trajectory[:-1]))
+    # The last row has no control action (spec section 7): NaN tau_ff and impulse; without a
+    # drive the drive's columns are NaN throughout.
+    assert np.all(np.isnan(trajectory[-1, 19:]))
+    assert np.all(np.isfinite(trajectory[:-1, : L.TR_THETA]))
+    assert np.all(np.isnan(trajectory[:, L.TR_THETA :]))
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -374,7 +378,7 @@ def test_divergence_is_reported_not_raised(name):
     first = int(np.argmax(bad))
     assert bad.any() and first > 0
     assert np.all(np.isnan(trajectory[first:]))
-    assert np.all(np.isfinite(trajectory[: first - 1]))  # row first - 1 has finite states
+    assert np.all(np.isfinite(trajectory[: first - 1, :25]))  # row first - 1 has finite states
     assert np.all(np.isfinite(trajectory[first - 1, :19]))
     if name == "huge_disturbance":  # diverges in the interval the disturbance starts
         assert first == 51
@@ -425,7 +429,7 @@ def test_divergence_by_the_rate_threshold(rotor_inertia, joint):
     # The run stopped right there: the case cut one interval earlier finishes fine.
     shorter = {**row, "sim": {**row["sim"], "n_samples": first - 1}}
     metrics, status, _ = run(shorter)
-    assert status == L.STATUS_OK and np.all(np.isfinite(metrics))
+    assert status == L.STATUS_OK and np.all(np.isfinite(metrics[: L.PEAK_CURRENT]))
 
 
 # ---------------------------------------------------------------- path_failure
@@ -563,7 +567,7 @@ def test_simulate_many_repeated_rows_and_empty_block():
     metrics, status = run_many([row] * 11)
     single, single_status, _ = run(row, record=False)
     assert np.all(status == single_status)
-    assert all(np.array_equal(m, single) for m in metrics)
+    assert all(np.array_equal(m, single, equal_nan=True) for m in metrics)
     empty_metrics, empty_status = run_many([])
     assert empty_metrics.shape == (0, L.N_METRICS) and empty_status.shape == (0,)
 
@@ -613,7 +617,7 @@ def test_a_block_of_16_arms_and_plants_equals_each_case_alone():
     for i, c in enumerate(cases):
         alone, alone_status, _ = run(c, record=False)
         assert alone_status == status[i]
-        assert np.array_equal(alone, metrics[i])  # bit for bit
+        assert np.array_equal(alone, metrics[i], equal_nan=True)  # bit for bit
         # And each lane is its own physics: the reference with that model and plant.
         ref_metrics, _, _ = naive.simulate(c)
         assert_allclose(metrics[i], ref_metrics, rtol=1e-9, atol=1e-12)

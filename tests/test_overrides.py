@@ -56,7 +56,7 @@ def test_load_case_equals_the_same_case_of_the_sweep_bit_for_bit():
     space = load_space(PAPER, SHORT)
     swept = simulate_case(space, 31).metrics
     alone = simulate_case(load_case(PAPER, 31, SHORT)).metrics
-    assert np.array_equal(list(swept.values()), list(alone.values()))
+    assert np.array_equal(list(swept.values()), list(alone.values()), equal_nan=True)
 
 
 def test_simulate_prints_the_requested_case_and_refuses_an_unknown_one():

@@ -34,7 +34,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from impulse_sweep import load_space, runner
+from impulse_sweep import load_space, params, runner
 from impulse_sweep.cli import app
 from impulse_sweep.core import layout
 from impulse_sweep.runner import RunError
@@ -176,8 +176,10 @@ def test_parquet_schema(mixed):
         *(f"{gain}{j}" for gain in ("kp", "kd", "ki", "omega", "zeta") for j in (1, 2, 3)),
         *METRICS,
         "wall_time_s",
-    ]
-    strings = ["case_key", "law", "impulse_mode", "status", "message"]
+        *(c for p in params.PARAMS if p.section in ("drive", "joint") and p.kind == "real"
+          for c in p.columns),
+    ]  # fmt: skip
+    strings = ["case_key", "law", "impulse_mode", "drive_model", "status", "message"]
     expected = {"case_id": "int64", "payload_known": "bool"}
     expected |= {c: "double" for c in floats} | {c: "string" for c in strings}
     types = {f.name: f.type for f in schema}
@@ -199,7 +201,8 @@ def test_cases_parquet_content(mixed):
     diverged = frame["status"] == "diverged"
     assert (diverged == (frame["disturbance_torque2"] == 100000.0)).all()
     assert frame.loc[diverged, METRICS].isna().all().all()
-    assert frame.loc[~diverged, METRICS].notna().all().all()
+    assert frame.loc[~diverged, METRICS[: layout.PEAK_CURRENT]].notna().all().all()
+    assert frame[METRICS[layout.PEAK_CURRENT :]].isna().all().all()  # no motor: no currents
     assert (frame["message"] == "").all()
     assert (frame["wall_time_s"] >= 0).all()
     table = space.table()

@@ -162,6 +162,21 @@ def impulse_response(k, q1, q2, q3, j1, j2, j3):
 
 
 @jit
+def geared_impulse_response(k, rotor1, rotor2, rotor3, q1, q2, q3, j1, j2, j3):
+    """Joint-rate jump (M(q) + diag(B))^-1 J of rigid joints with rotors B (docs/model.md 10).
+
+    In absolute coordinates diag(B) adds L^-T diag(B) L^-1: B1 + B2, B2 + B3, B3 on D's
+    diagonal and -B2, -B3 beside it.
+    """
+    c1, s1, c2, s2, c3, s3 = link_trig(q1, q2, q3)
+    (d11, d12, d13, d22, d23, d33), _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    d = (d11 + rotor1 + rotor2, d12 - rotor2, d13, d22 + rotor2 + rotor3, d23 - rotor3,
+         d33 + rotor3)  # fmt: skip
+    a1, a2, a3 = solve_symmetric(d, j1 - j2, j2 - j3, j3)
+    return a1, a2 - a1, a3 - a2
+
+
+@jit
 def mass_matrix_into(k, q, out):
     """Fill out (3, 3) with M(q) = L^T D L (eq. 5)."""
     c1, s1, c2, s2, c3, s3 = link_trig(q[0], q[1], q[2])

@@ -20,12 +20,21 @@ from .dynamics import (
     N_COEFFICIENTS,
     N_CONSTANTS,
     arm_constants_lanes,
+    geared_impulse_response,
     impulse_response,
+    inverse_dynamics,
     rigid_coefficients,
 )
 from .jit import jit, jit_inline
 from .kinematics import desired_state, tip_pose
-from .laws import computed_torque_law, feedforward, impulse_law, pid_law
+from .laws import (
+    computed_torque_law,
+    drive_feedforward,
+    feedforward,
+    impulse_law,
+    pid_law,
+    voltage_command,
+)
 from .layout import (
     CONTROL_STATE,
     CORRECTION_IMPULSE,
@@ -37,6 +46,7 @@ from .layout import (
     DISTURBANCE_STEP,
     DISTURBANCE_TORQUE,
     DIVERGENCE_RATE,
+    ELECTRICAL_ENERGY,
     FEEDFORWARD_IMPULSE,
     FINAL_ERR,
     HELD_TORQUE,
@@ -48,18 +58,28 @@ from .layout import (
     LAW_IMPULSE,
     LAW_PID,
     LENGTH,
+    MAX_STATE,
     N_DESIRED,
     N_SAMPLES,
     N_SUB,
     N_TRAJECTORY_COLUMNS,
     PAYLOAD_FORCE,
+    PEAK_CURRENT,
     PEAK_ERR,
+    PLANT_FLEXIBLE,
+    PLANT_FLEXIBLE_DC,
+    PLANT_GEARED,
+    PLANT_GEARED_DC,
+    PLANT_RIGID,
     RIGID_STATE,
     RMS_ERR,
     SAMPLING_TIME,
     STATUS_DIVERGED,
     STATUS_OK,
+    THETA,
+    THETA_DOT,
     TOTAL_IMPULSE,
+    TR_CURRENT,
     TR_IMPULSE,
     TR_POSE,
     TR_POSE_DES,
@@ -69,35 +89,67 @@ from .layout import (
     TR_QD_DES,
     TR_T,
     TR_TAU_FF,
+    TR_THETA,
+    TR_VOLTAGE,
     Blocks,
 )
-from .plants import rk4_lanes
+from .plants import (
+    DK_B,
+    DK_DC,
+    DK_FRICTION,
+    DK_K,
+    DK_KE,
+    DK_KT,
+    DK_L,
+    DK_R,
+    N_DRIVE_COEFFICIENTS,
+    N_DRIVE_CONSTANTS,
+    add_rotor_inertia,
+    current_row,
+    drive_coefficients,
+    drive_constants,
+    rate_row,
+    rk4_drive_lanes,
+    rk4_lanes,
+    state_size,
+    variant_of,
+    variants,
+)
 
 # Cases advanced in lockstep. 16 doubles fill four AVX2 or two AVX-512 registers twice over;
 # fewer lanes leave LLVM's vectorized loop too short to pay for itself (docs/performance.md).
 LANES = 16
 
-# What a block of n lanes works in: the plant state S (q1..3, qd1..3), the controller's
-# memory, and scratch (desired states, arm constants, RK4 inputs, stages and derivatives).
+# What a block of n lanes works in: the plant state S (q1..3, qd1..3, and the variant's
+# further rows, up to MAX_STATE), the controller's memory, and scratch (desired states, arm
+# and drive constants, RK4 inputs, stages and derivatives, the drive loops' torques).
 Workspace = namedtuple(
-    "Workspace", "state control desired model_k plant_k plant_p damping inputs stage derivs"
+    "Workspace",
+    "state control desired model_k plant_k plant_p damping inputs stage derivs "
+    "drive_k drive_q spring current motor link",
 )
 
 
 @jit
 def workspace(n):
-    """A Workspace for blocks of n lanes."""
+    """A Workspace for blocks of n lanes (of any plant variant)."""
     return Workspace(
-        np.empty((RIGID_STATE, n)),
+        np.empty((MAX_STATE, n)),
         np.empty((CONTROL_STATE, n)),
         np.empty((n, N_DESIRED)),
         np.empty((n, N_CONSTANTS)),
         np.empty((n, N_CONSTANTS)),
         np.empty((N_COEFFICIENTS, n)),
         np.empty((3, n)),
+        np.empty((8, n)),
+        np.empty((MAX_STATE, n)),
+        np.empty((4, MAX_STATE, n)),
+        np.empty((n, N_DRIVE_CONSTANTS)),
+        np.empty((N_DRIVE_COEFFICIENTS, n)),
+        np.empty((3, n)),
+        np.empty((3, n)),
+        np.empty((3, n)),
         np.empty((5, n)),
-        np.empty((RIGID_STATE, n)),
-        np.empty((4, RIGID_STATE, n)),
     )
 
 
@@ -129,34 +181,48 @@ def _same_path(b):
 
 @jit
 def simulate_lanes(b, w, metrics, status, trajectory):
-    """Run a block of cases in lockstep; they must share N_SAMPLES and N_SUB.
+    """Run a block of cases in lockstep; they must share N_SAMPLES, N_SUB and plant variant.
 
     b: Blocks of (field, n) arrays; w: a Workspace of n lanes; metrics (n, N_METRICS) and
-    status (n,) out; if trajectory (N+1, 25) has rows, lane 0's samples are recorded into it.
-    A lane whose state is not finite, or whose joint rate exceeds DIVERGENCE_RATE, after a
-    sampling interval is STATUS_DIVERGED and its metrics NaN. Lanes never mix: each is
-    computed with the same operations as it would be alone.
+    status (n,) out; if trajectory (N+1, N_TRAJECTORY_COLUMNS) has rows, lane 0's samples are
+    recorded into it. A lane whose state is not finite, or whose joint or rotor rate exceeds
+    DIVERGENCE_RATE, after a sampling interval is STATUS_DIVERGED and its metrics NaN. Lanes
+    never mix: each is computed with the same operations as it would be alone.
     """
     n = b.sim.shape[1]
     n_samples = int(b.sim[N_SAMPLES, 0])
     n_sub = int(b.sim[N_SUB, 0])
+    variant = variant_of(b.drive, 0)
+    m = state_size(variant)
+    dc = variant == PLANT_GEARED_DC or variant == PLANT_FLEXIBLE_DC
     record = trajectory.shape[0] > 0
     arm_constants_lanes(b.model, w.model_k)
     arm_constants_lanes(b.plant, w.plant_k)
     rigid_coefficients(w.plant_k, w.plant_p)
+    drive_constants(b.drive, w.drive_k)
+    drive_coefficients(w.drive_k, w.drive_q)
+    if variant == PLANT_GEARED or variant == PLANT_GEARED_DC:
+        add_rotor_inertia(w.drive_q, w.plant_p)
     ts = b.sim[SAMPLING_TIME].copy()
     h = ts / n_sub
     S, C, E = w.state, w.damping, w.inputs
     for j in range(3):
         for i in range(n):
             C[j, i] = b.loads[DAMPING + j, i]
+            if variant < PLANT_FLEXIBLE:  # rigid joints: the rotor's friction b acts on qd
+                C[j, i] += w.drive_k[i, DK_FRICTION + j]
+    for j in range(E.shape[0]):
+        for i in range(n):
+            E[j, i] = 0.0
     alive = np.ones(n, dtype=np.bool_)
     same_path = _same_path(b)
     for i in range(n):
         desired_state(b.task, b.model, i, 0.0, w.desired[i])
         for j in range(RIGID_STATE):
             S[j, i] = w.desired[i, DESIRED_Q + j]
-    for j in range(w.control.shape[0]):  # held torque and PID error sums start at 0
+        if variant != PLANT_RIGID:
+            _start_drive(variant, w.plant_k[i], w.drive_k[i], b.loads, i, S)
+    for j in range(w.control.shape[0]):  # held command and PID error sums start at 0
         for i in range(n):
             w.control[j, i] = 0.0
     metrics[:] = 0.0
@@ -173,26 +239,45 @@ def simulate_lanes(b, w, metrics, status, trajectory):
             _track(b.plant, i, d, S, metrics[i])
         if record:
             _record_state(trajectory[step], step * ts[0], b.plant, w.desired[0], S)
+            _record_drive_state(trajectory[step], variant, w.drive_k[0], S)
         if step == n_samples:
             break
         for i in range(n):
             d = w.desired[i]
             ff1, ff2, ff3 = feedforward(w.model_k[i], b.loads, i, d)
+            if variant != PLANT_RIGID:  # the drive's rotors and friction
+                ff1, ff2, ff3 = drive_feedforward(w.drive_k[i], d, ff1, ff2, ff3)
             if b.law[LAW, i] == LAW_IMPULSE:
                 j1, j2, j3 = impulse_law(b.law, i, d, S)
-                _apply(b.law, i, w.plant_k[i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
+                _apply(b.law, i, variant, w, ff1, ff2, ff3, j1, j2, j3, ts[i])
             else:
                 j1, j2, j3 = _torque_law(b, w, i, d, ff1, ff2, ff3, ts[i])
+            if dc:
+                _command_voltage(w, i, variant)
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
             if record and i == 0:
                 row = trajectory[step]
                 row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
                 row[TR_IMPULSE], row[TR_IMPULSE + 1], row[TR_IMPULSE + 2] = j1, j2, j3
+                if dc:
+                    _record_voltage(row, variant, w.drive_k[0], S, w.control)
         for sub in range(n_sub):
-            _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
-            rk4_lanes(w.plant_p, S, E, C, h, w.stage, w.derivs)
+            if variant == PLANT_RIGID:
+                _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
+                rk4_lanes(w.plant_p, S, E, C, h, w.stage, w.derivs)
+                continue
+            if variant == PLANT_GEARED:
+                _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
+            else:
+                _drive_inputs(b.loads, step * n_sub + sub, w.control, E)
+            if dc:
+                _track_currents(variant, w.drive_k, S, E, metrics)
+            rk4_drive_lanes(variant, w.plant_p, w.drive_q, S, E, C, h, w.stage, w.derivs,
+                            w.spring, w.current, w.motor, w.link)  # fmt: skip
+            if dc:
+                _track_currents(variant, w.drive_k, S, E, metrics)
         for i in range(n):
-            if alive[i] and not _bounded(S[:, i]):
+            if alive[i] and not _bounded(S, i, m, variant >= PLANT_FLEXIBLE):
                 alive[i] = False
                 status[i] = STATUS_DIVERGED
                 if record and i == 0:
@@ -201,7 +286,35 @@ def simulate_lanes(b, w, metrics, status, trajectory):
             break
 
     for i in range(n):
+        if dc:
+            metrics[i, ELECTRICAL_ENERGY] = S[current_row(variant) + 3, i]
+        else:
+            for j in range(4):  # peak currents and electrical energy: none without a motor
+                metrics[i, PEAK_CURRENT + j] = np.nan
         _finish(metrics[i], n_samples, alive[i])
+
+
+@jit_inline
+def _start_drive(variant, k, dk, loads, i, S):
+    """The start of lane i beyond q, qd (docs/model.md, section 10).
+
+    At rest the joints hold the true arm and load, s = g_plant(q) - J(q)^T F_payload: flexible
+    joints start wound up, theta = q + s / k, theta_dot = qd; DC motors start with the current
+    s / (n k_t) where L > 0 (0 where L = 0: it follows the voltage), the energy at 0.
+    """
+    s1, s2, s3 = inverse_dynamics(
+        k, S[0, i], S[1, i], S[2, i], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -loads[PAYLOAD_FORCE, i]
+    )
+    hold = (s1, s2, s3)
+    if variant >= PLANT_FLEXIBLE:
+        for j in range(3):
+            S[THETA + j, i] = S[j, i] + hold[j] / dk[DK_K + j]
+            S[THETA_DOT + j, i] = S[3 + j, i]
+    if variant == PLANT_GEARED_DC or variant == PLANT_FLEXIBLE_DC:
+        first = current_row(variant)
+        for j in range(3):
+            S[first + j, i] = hold[j] / dk[DK_KT + j] if dk[DK_L + j] > 0.0 else 0.0
+        S[first + 3, i] = 0.0
 
 
 @jit_inline
@@ -235,6 +348,53 @@ def _record_state(row, t, plant, d, S):
 
 
 @jit_inline
+def _record_drive_state(row, variant, dk, S):
+    """Lane 0's motor angles (flexible joints) and, where L > 0, currents; else NaN."""
+    for j in range(3):
+        row[TR_THETA + j] = S[THETA + j, 0] if variant >= PLANT_FLEXIBLE else np.nan
+        row[TR_VOLTAGE + j] = np.nan
+        row[TR_CURRENT + j] = np.nan
+        if dk[DK_DC] == 1.0 and dk[DK_L + j] > 0.0:
+            row[TR_CURRENT + j] = S[current_row(variant) + j, 0]
+
+
+@jit_inline
+def _record_voltage(row, variant, dk, S, control):
+    """Lane 0's held voltages and the currents once they are applied."""
+    for j in range(3):
+        row[TR_VOLTAGE + j] = control[HELD_TORQUE + j, 0]
+        row[TR_CURRENT + j] = _current(variant, dk, S, 0, j, control[HELD_TORQUE + j, 0])
+
+
+@jit_inline
+def _current(variant, dk, S, i, j, voltage):
+    """Motor current j of lane i: the state's where L > 0, else (V - k_b n w) / R."""
+    if dk[DK_L + j] > 0.0:
+        return S[current_row(variant) + j, i]
+    return (voltage - dk[DK_KE + j] * S[rate_row(variant) + j, i]) / dk[DK_R + j]
+
+
+@jit_inline
+def _track_currents(variant, drive_k, S, E, metrics):
+    """The peak |i| of every lane, under the voltages E held over the substep."""
+    for i in range(S.shape[1]):
+        for j in range(3):
+            current = abs(_current(variant, drive_k[i], S, i, j, E[j, i]))
+            metrics[i, PEAK_CURRENT + j] = max(metrics[i, PEAK_CURRENT + j], current)
+
+
+@jit_inline
+def _command_voltage(w, i, variant):
+    """A DC motor holds the voltage that gives the torque command at the measured rate."""
+    T, control = HELD_TORQUE, w.control
+    v1, v2, v3 = voltage_command(
+        w.drive_k[i], w.state, i, rate_row(variant),
+        control[T, i], control[T + 1, i], control[T + 2, i],
+    )  # fmt: skip
+    control[T, i], control[T + 1, i], control[T + 2, i] = v1, v2, v3
+
+
+@jit_inline
 def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
     """Sum the correction impulse |J_k| and the feedforward impulse |tau_ff| Ts per joint."""
     for j, (ff, jk) in enumerate(((ff1, j1), (ff2, j2), (ff3, j3))):
@@ -243,18 +403,38 @@ def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
 
 
 @jit_inline
-def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
-    """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by M_plant^-1 J."""
-    T = HELD_TORQUE
+def _apply(law, i, variant, w, ff1, ff2, ff3, j1, j2, j3, ts):
+    """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by the impulse.
+
+    instant (positions unchanged): rigid joints, qd += (M_plant + diag(B))^-1 J (B = 0: eq.
+    20's M_plant^-1 J); flexible joints, the impulse acts on the rotors, theta_dot += J / B.
+    (A DC motor cannot deliver one; the config layer refuses it.)
+    """
+    T, S, control = HELD_TORQUE, w.state, w.control
     if law[IMPULSE_MODE, i] == IMPULSE_HOLD:
         control[T, i], control[T + 1, i] = ff1 + j1 / ts, ff2 + j2 / ts
         control[T + 2, i] = ff3 + j3 / ts
-    else:  # instant: positions unchanged
-        dw1, dw2, dw3 = impulse_response(k, S[0, i], S[1, i], S[2, i], j1, j2, j3)
+        return
+    if variant == PLANT_RIGID:
+        dw1, dw2, dw3 = impulse_response(w.plant_k[i], S[0, i], S[1, i], S[2, i], j1, j2, j3)
         S[3, i] += dw1
         S[4, i] += dw2
         S[5, i] += dw3
-        control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
+    elif variant >= PLANT_FLEXIBLE:
+        dk = w.drive_k[i]
+        S[THETA_DOT, i] += j1 / dk[DK_B]
+        S[THETA_DOT + 1, i] += j2 / dk[DK_B + 1]
+        S[THETA_DOT + 2, i] += j3 / dk[DK_B + 2]
+    else:
+        dk = w.drive_k[i]
+        dw1, dw2, dw3 = geared_impulse_response(
+            w.plant_k[i], dk[DK_B], dk[DK_B + 1], dk[DK_B + 2], S[0, i], S[1, i], S[2, i],
+            j1, j2, j3,
+        )  # fmt: skip
+        S[3, i] += dw1
+        S[4, i] += dw2
+        S[5, i] += dw3
+    control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
 
 
 @jit_inline
@@ -265,7 +445,7 @@ def _torque_law(b, w, i, d, ff1, ff2, ff3, ts):
         fb1, fb2, fb3 = pid_law(law, i, d, S, control, ts)
         t1, t2, t3 = ff1 + fb1, ff2 + fb2, ff3 + fb3
     elif law[LAW, i] == LAW_COMPUTED_TORQUE:
-        t1, t2, t3 = computed_torque_law(w.model_k[i], law, b.loads, i, d, S)
+        t1, t2, t3 = computed_torque_law(w.model_k[i], w.drive_k[i], law, b.loads, i, d, S)
         fb1, fb2, fb3 = t1 - ff1, t2 - ff2, t3 - ff3
     else:  # LAW_FEEDFORWARD
         t1, t2, t3, fb1, fb2, fb3 = ff1, ff2, ff3, 0.0, 0.0, 0.0
@@ -288,6 +468,20 @@ def _plant_inputs(loads, global_sub, control, E):
         E[4, i] = (loads[DISTURBANCE_FORCE + 1, i] if on else 0.0) - loads[PAYLOAD_FORCE, i]
 
 
+@jit_inline
+def _drive_inputs(loads, global_sub, control, E):
+    """The inputs of the drive variants over one substep: the held command (torque, or a DC
+    motor's voltage) in rows 0-2 apart from the disturbance's joint torques (rows 5-7), which
+    act on the links; the tip force in rows 3-4."""
+    for i in range(E.shape[1]):
+        on = global_sub >= loads[DISTURBANCE_STEP, i]
+        for j in range(3):
+            E[j, i] = control[HELD_TORQUE + j, i]
+            E[5 + j, i] = loads[DISTURBANCE_TORQUE + j, i] if on else 0.0
+        E[3, i] = loads[DISTURBANCE_FORCE, i] if on else 0.0
+        E[4, i] = (loads[DISTURBANCE_FORCE + 1, i] if on else 0.0) - loads[PAYLOAD_FORCE, i]
+
+
 @jit
 def _finish(m, n_samples, ok):
     if not ok:
@@ -303,13 +497,17 @@ def _finish(m, n_samples, ok):
 
 
 @jit
-def _bounded(state):
-    for i in range(6):
-        if not np.isfinite(state[i]):
+def _bounded(S, i, m, flexible):
+    """Is lane i's state (m rows) finite, its joint (and rotor) rates within the bound?"""
+    for j in range(m):
+        if not np.isfinite(S[j, i]):
             return False
-    return abs(state[3]) <= DIVERGENCE_RATE and (
-        abs(state[4]) <= DIVERGENCE_RATE and abs(state[5]) <= DIVERGENCE_RATE
-    )
+    for j in range(3):
+        if abs(S[3 + j, i]) > DIVERGENCE_RATE:
+            return False
+        if flexible and abs(S[THETA_DOT + j, i]) > DIVERGENCE_RATE:
+            return False
+    return True
 
 
 @jit
@@ -336,6 +534,7 @@ def _new_blocks(like, n):
         np.empty((like.law.shape[0], n)),
         np.empty((like.loads.shape[0], n)),
         np.empty((like.sim.shape[0], n)),
+        np.empty((like.drive.shape[0], n)),
     )
 
 
@@ -359,10 +558,12 @@ def simulate(blocks, metrics, trajectory):
 def simulate_many(blocks, metrics, status):
     """Run every case (lane) of `blocks`; fill metrics (n, N_METRICS) and status (n,).
 
-    Cases sharing N_SAMPLES and N_SUB run LANES at a time; a group's last block is padded with
-    copies of its last case, so every case takes the same code path.
+    Cases sharing N_SAMPLES, N_SUB and the plant variant run LANES at a time; a group's last
+    block is padded with copies of its last case, so every case takes the same code path.
     """
-    keys = blocks.sim[[N_SAMPLES, N_SUB]]
+    plant = np.empty(blocks.drive.shape[1])
+    variants(blocks.drive, plant)
+    keys = np.vstack([blocks.sim[[N_SAMPLES, N_SUB]], plant[None, :]])
     order = np.lexsort(keys[::-1])  # stable
     ordered = keys[:, order]
     group = np.concatenate([[0], np.cumsum(np.any(ordered[:, 1:] != ordered[:, :-1], axis=0))])

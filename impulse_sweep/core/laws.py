@@ -6,6 +6,10 @@ as a rate jump or holds as J_k / Ts; the torque laws return the torque held over
 [t_k, t_k+1) (zero-order hold, like eq. 16), and their feedback effort is
 (tau_k - tau_ff,k) Ts, so every law's effort sums on the paper's scale of impulse. One
 function per law, chosen per lane by the law block's id (layout.LAW_*).
+
+The controller knows the drive (docs/model.md, section 10): its rotors B and friction b enter
+the feedforward and computed torque, and a DC motor is commanded the voltage that would give
+the torque (`voltage_command`). dk: the lane's drive constants (`plants.drive_constants`).
 """
 
 from .dynamics import inverse_dynamics
@@ -26,6 +30,7 @@ from .layout import (
     ROTOR_INERTIA,
     ZETA,
 )
+from .plants import DK_B, DK_FRICTION, DK_KE, DK_KT, DK_R, DK_VMAX
 
 
 @jit_inline
@@ -45,6 +50,30 @@ def feedforward(k, loads, i, d):
     ff2 += loads[DAMPING + 1, i] * d[qd + 1]
     ff3 += loads[DAMPING + 2, i] * d[qd + 2]
     return ff1, ff2, ff3
+
+
+@jit_inline
+def drive_feedforward(dk, d, ff1, ff2, ff3):
+    """The feedforward with the drive: tau_ff + B qdd_d + b qd_d (B, b reflected)."""
+    qd, qdd = DESIRED_QD, DESIRED_QDD
+    return (
+        ff1 + (dk[DK_B] * d[qdd] + dk[DK_FRICTION] * d[qd]),
+        ff2 + (dk[DK_B + 1] * d[qdd + 1] + dk[DK_FRICTION + 1] * d[qd + 1]),
+        ff3 + (dk[DK_B + 2] * d[qdd + 2] + dk[DK_FRICTION + 2] * d[qd + 2]),
+    )
+
+
+@jit_inline
+def voltage_command(dk, S, i, rate, t1, t2, t3):
+    """The DC motors' voltages V = R tau / (n k_t) + k_b n w, clipped to the limit.
+
+    tau: the torque command; w: the motor's link-side rate measured now (state rows `rate`).
+    """
+    vmax = dk[DK_VMAX]
+    v1 = dk[DK_R] * t1 / dk[DK_KT] + dk[DK_KE] * S[rate, i]
+    v2 = dk[DK_R + 1] * t2 / dk[DK_KT + 1] + dk[DK_KE + 1] * S[rate + 1, i]
+    v3 = dk[DK_R + 2] * t3 / dk[DK_KT + 2] + dk[DK_KE + 2] * S[rate + 2, i]
+    return min(max(v1, -vmax), vmax), min(max(v2, -vmax), vmax), min(max(v3, -vmax), vmax)
 
 
 @jit_inline
@@ -88,11 +117,12 @@ def _reference_acceleration(law, i, j, d, S):
 
 
 @jit_inline
-def computed_torque_law(k, law, loads, i, d, S):
-    """tau = M(q) (qdd_d + 2 zeta omega e_dot + omega^2 e) + h(q, qd) + g(q) + C qd.
+def computed_torque_law(k, dk, law, loads, i, d, S):
+    """tau = (M(q) + diag(B)) a + h(q, qd) + g(q) + (C + b) qd, a = qdd_d + 2 zeta omega e_dot
+    + omega^2 e.
 
     With the controller's model k at the measured state, minus J^T times the payload where it
-    is known (the feedforward's rule).
+    is known (the feedforward's rule); B, b the drive's (dk), 0 without one.
     """
     a1 = _reference_acceleration(law, i, 0, d, S)
     a2 = _reference_acceleration(law, i, 1, d, S)
@@ -102,7 +132,7 @@ def computed_torque_law(k, law, loads, i, d, S):
         k, S[0, i], S[1, i], S[2, i], S[3, i], S[4, i], S[5, i], a1, a2, a3, 0.0, ff_fy
     )
     return (
-        t1 + loads[DAMPING, i] * S[3, i],
-        t2 + loads[DAMPING + 1, i] * S[4, i],
-        t3 + loads[DAMPING + 2, i] * S[5, i],
+        t1 + loads[DAMPING, i] * S[3, i] + (dk[DK_B] * a1 + dk[DK_FRICTION] * S[3, i]),
+        t2 + loads[DAMPING + 1, i] * S[4, i] + (dk[DK_B + 1] * a2 + dk[DK_FRICTION + 1] * S[4, i]),
+        t3 + loads[DAMPING + 2, i] * S[5, i] + (dk[DK_B + 2] * a3 + dk[DK_FRICTION + 2] * S[5, i]),
     )

@@ -40,10 +40,19 @@ LOADS_FIELDS = (
 )  # fmt: skip
 # Sampling and integration: N = t_end / Ts samples, n_sub RK4 substeps per interval.
 SIM_FIELDS = ("sampling_time", "n_samples", "n_sub")
+# The drive and the joint (docs/model.md, section 10): a motor behind a gear of ratio n, its
+# electrical constants, and the joint's spring (stiffness NaN: rigid joints).
+DRIVE_FIELDS = (
+    "drive_model", *_vec("gear_ratio"), *_vec("drive_rotor_inertia"), *_vec("friction"),
+    *_vec("torque_constant"), *_vec("back_emf"), *_vec("resistance"), *_vec("inductance"),
+    "voltage_limit", *_vec("stiffness"), *_vec("joint_damping"),
+)  # fmt: skip
 
 # The blocks a kernel takes, in this order: a namedtuple of (field, lane) float arrays.
-Blocks = namedtuple("Blocks", "task model plant law loads sim")
-BLOCK_FIELDS = Blocks(TASK_FIELDS, ARM_FIELDS, ARM_FIELDS, LAW_FIELDS, LOADS_FIELDS, SIM_FIELDS)
+Blocks = namedtuple("Blocks", "task model plant law loads sim drive")
+BLOCK_FIELDS = Blocks(
+    TASK_FIELDS, ARM_FIELDS, ARM_FIELDS, LAW_FIELDS, LOADS_FIELDS, SIM_FIELDS, DRIVE_FIELDS
+)
 
 _T = _indices(TASK_FIELDS)
 START, END, DURATION = _T["start_x"], _T["end_x"], _T["duration"]
@@ -61,6 +70,12 @@ DISTURBANCE_STEP = _E["disturbance_step"]  # first global RK4 substep the distur
 DISTURBANCE_TORQUE, DISTURBANCE_FORCE = _E["disturbance_torque1"], _E["disturbance_force1"]
 _S = _indices(SIM_FIELDS)
 SAMPLING_TIME, N_SAMPLES, N_SUB = _S["sampling_time"], _S["n_samples"], _S["n_sub"]
+_D = _indices(DRIVE_FIELDS)
+DRIVE_MODEL, GEAR_RATIO = _D["drive_model"], _D["gear_ratio1"]
+MOTOR_INERTIA = _D["drive_rotor_inertia1"]  # J_m, motor side
+FRICTION, TORQUE_CONSTANT, BACK_EMF = _D["friction1"], _D["torque_constant1"], _D["back_emf1"]
+RESISTANCE, INDUCTANCE, VOLTAGE_LIMIT = _D["resistance1"], _D["inductance1"], _D["voltage_limit"]
+STIFFNESS, JOINT_DAMPING = _D["stiffness1"], _D["joint_damping1"]
 
 PROFILE_QUINTIC = 0.0
 PROFILE_CUBIC = 1.0
@@ -71,8 +86,24 @@ LAW_FEEDFORWARD = 1.0  # tau = tau_ff
 LAW_PID = 2.0  # tau = tau_ff + kp e + kd e_dot + ki sum(e Ts)
 LAW_COMPUTED_TORQUE = 3.0  # tau = M(q) (qdd_d + 2 zeta omega e_dot + omega^2 e) + h + g + C qd
 
-# The plant's continuous state per lane: q1..3, qd1..3 (the rigid arm).
+DRIVE_IDEAL = 0.0  # the commanded torque acts
+DRIVE_DC_MOTOR = 1.0  # the command is a voltage; L di/dt = V - R i - k_b n w
+
+# Plant variants (`plants.variant_of`): each has its own right-hand side and state size, and
+# a lockstep block holds one variant. The state per lane, in rows: q1..3, qd1..3; flexible
+# joints add the motor angles theta1..3 and rates theta_dot1..3 (link side); a DC motor adds
+# the currents i1..3 (used where L > 0) and the electrical energy.
+PLANT_RIGID = 0  # eq. 19 as the paper has it: no rotor inertia, the ideal drive
+PLANT_GEARED = 1  # rigid joints, (M + diag(B)) qdd: the ideal drive with a rotor
+PLANT_GEARED_DC = 2  # rigid joints, DC motors
+PLANT_FLEXIBLE = 3  # Spong's flexible joints, the ideal drive
+PLANT_FLEXIBLE_DC = 4  # flexible joints, DC motors
+N_VARIANTS = 5
 RIGID_STATE = 6
+THETA, THETA_DOT = 6, 9  # flexible joints
+FLEXIBLE_STATE = 12
+DC_STATE = 4  # currents 1..3 and the electrical energy, after the mechanical state
+MAX_STATE = FLEXIBLE_STATE + DC_STATE
 # The controller's memory per lane: the torque held over the sampling interval, and the
 # PID law's running sum of e Ts.
 HELD_TORQUE = 0
@@ -86,12 +117,14 @@ METRIC_NAMES = (
     "correction_impulse1", "correction_impulse2", "correction_impulse3", "correction_impulse",
     "feedforward_impulse1", "feedforward_impulse2", "feedforward_impulse3", "feedforward_impulse",
     "total_impulse", "impulse_ratio",
+    "peak_current1", "peak_current2", "peak_current3", "electrical_energy",
 )  # fmt: skip
 N_METRICS = len(METRIC_NAMES)
 _M = _indices(METRIC_NAMES)
 PEAK_ERR, FINAL_ERR, RMS_ERR = _M["peak_err_x"], _M["final_err_x"], _M["rms_err_x"]
 CORRECTION_IMPULSE, FEEDFORWARD_IMPULSE = _M["correction_impulse1"], _M["feedforward_impulse1"]
 TOTAL_IMPULSE, IMPULSE_RATIO = _M["total_impulse"], _M["impulse_ratio"]
+PEAK_CURRENT, ELECTRICAL_ENERGY = _M["peak_current1"], _M["electrical_energy"]  # DC motor only
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -102,12 +135,15 @@ TRAJECTORY_COLUMNS = (
     "q1", "q2", "q3", "q_des1", "q_des2", "q_des3",
     "qd1", "qd2", "qd3", "qd_des1", "qd_des2", "qd_des3",
     "tau_ff1", "tau_ff2", "tau_ff3", "impulse1", "impulse2", "impulse3",
+    "theta1", "theta2", "theta3", "voltage1", "voltage2", "voltage3",
+    "current1", "current2", "current3",
 )  # fmt: skip
 N_TRAJECTORY_COLUMNS = len(TRAJECTORY_COLUMNS)
 _R = _indices(TRAJECTORY_COLUMNS)
 TR_T, TR_POSE, TR_POSE_DES = _R["t"], _R["x"], _R["x_des"]
 TR_Q, TR_Q_DES, TR_QD, TR_QD_DES = _R["q1"], _R["q_des1"], _R["qd1"], _R["qd_des1"]
 TR_TAU_FF, TR_IMPULSE = _R["tau_ff1"], _R["impulse1"]
+TR_THETA, TR_VOLTAGE, TR_CURRENT = _R["theta1"], _R["voltage1"], _R["current1"]
 
 # The desired state of a lane, as `kinematics.desired_state` fills it.
 DESIRED_POSE, DESIRED_Q, DESIRED_QD, DESIRED_QDD, N_DESIRED = 0, 3, 6, 9, 12

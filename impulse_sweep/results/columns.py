@@ -23,6 +23,8 @@ _UNITS = (
     (r"(peak|final|rms)_err_phi", "rad"),
     (r"(correction|feedforward)_impulse\d?|total_impulse", "N m s"),
     (r"impulse_ratio", ""),
+    (r"peak_current\d", "A"),
+    (r"electrical_energy", "J"),
     (r"(damping_)?K\d?|(controller_)?position_gain", "1/s"),
     (r"(damping_)?C\d?", "N m s/rad"),
     (r"(simulation_)?(sampling_time|t_end|max_step)|(trajectory_)?duration", "s"),
