@@ -1,12 +1,14 @@
 """The case loop: sampled computed-torque feedforward plus impulse feedback (Fig. 1).
 
 Cases run LANES at a time in lockstep, so the RK4 loop, the hot part, is vectorized across
-cases (`dynamics.accelerations_lanes`). Every parameter is per lane (`layout.Blocks`, arrays
-shaped (field, lane)), arms included, so any cases can share a block; only what changes the
-shape of the loop (N samples, n_sub substeps) keys one. `simulate_many` groups the cases by
-those and pads a group's last block with copies of its last case; `simulate` runs one case in
-a block of copies of itself. Every case therefore takes the same code path whatever block it
-lands in, and its results are bit-identical for any chunking, order or job count.
+cases (`dynamics.accelerations_lanes`, and `plants` for the drive's variants). Every
+parameter is per lane (`layout.Blocks`, arrays shaped (field, lane)), arms and drives
+included, so any cases can share a block; only what changes the shape of the loop (N
+samples, n_sub substeps, the plant variant and so its state size) keys one. `simulate_many`
+groups the cases by those and pads a group's last block with copies of its last case;
+`simulate` runs one case in a block of copies of itself. Every case therefore takes the same
+code path whatever block it lands in, and its results are bit-identical for any chunking,
+order or job count.
 
 The caller allocates the plant state, the controller's memory and the scratch
 (`Workspace`, from `workspace(n)`); the kernels only fill them.
@@ -209,7 +211,7 @@ def simulate_lanes(b, w, metrics, status, trajectory):
     for j in range(3):
         for i in range(n):
             C[j, i] = b.loads[DAMPING + j, i]
-            if variant < PLANT_FLEXIBLE:  # rigid joints: the rotor's friction b acts on qd
+            if variant == PLANT_GEARED or variant == PLANT_GEARED_DC:  # b acts on qd
                 C[j, i] += w.drive_k[i, DK_FRICTION + j]
     for j in range(E.shape[0]):
         for i in range(n):

@@ -93,8 +93,8 @@ DRIVE_DC_MOTOR = 1.0  # the command is a voltage; L di/dt = V - R i - k_b n w
 # a lockstep block holds one variant. The state per lane, in rows: q1..3, qd1..3; flexible
 # joints add the motor angles theta1..3 and rates theta_dot1..3 (link side); a DC motor adds
 # the currents i1..3 (used where L > 0) and the electrical energy.
-PLANT_RIGID = 0  # eq. 19 as the paper has it: no rotor inertia, the ideal drive
-PLANT_GEARED = 1  # rigid joints, (M + diag(B)) qdd: the ideal drive with a rotor
+PLANT_RIGID = 0  # eq. 19 as the paper has it: the ideal drive, no rotor (J_m = b_m = 0)
+PLANT_GEARED = 1  # rigid joints, (M + diag(B)) qdd + b qd: the ideal drive with rotors
 PLANT_GEARED_DC = 2  # rigid joints, DC motors
 PLANT_FLEXIBLE = 3  # Spong's flexible joints, the ideal drive
 PLANT_FLEXIBLE_DC = 4  # flexible joints, DC motors

@@ -118,8 +118,8 @@ def variant_of(drive, i):
         return PLANT_FLEXIBLE_DC if dc else PLANT_FLEXIBLE
     if dc:
         return PLANT_GEARED_DC
-    for j in range(3):
-        if drive[GEAR_RATIO + j, i] ** 2 * drive[MOTOR_INERTIA + j, i] != 0.0:
+    for j in range(3):  # a rotor's inertia or friction: the controller and plant know them
+        if drive[MOTOR_INERTIA + j, i] != 0.0 or drive[FRICTION + j, i] != 0.0:
             return PLANT_GEARED
     return PLANT_RIGID
 
