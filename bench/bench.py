@@ -33,6 +33,11 @@
    same 20 cases repeated to 80 (found from run_chunk's own result columns), all included (case
    table, kernel, result frame), the kernel part of it (run_chunk's `wall_time_s` column, the
    kernel call's wall time per case) and `space.cases(ids)` (the case table) alone.
+2b. ms per case of each plant variant (issue 14, docs/drive.md): group 2's 20 Ts = 5 ms paper
+   cases (80, tiled to whole lockstep blocks) with `--set` overrides giving rigid joints (the
+   paper), rigid joints with rotors (ideal drive), DC motors (L = 0, and L = 1 mH), flexible
+   joints (ideal drive) and flexible joints with DC motors, all held impulses on 1 ms RK4 steps
+   but the rigid and geared instant ones; simulate_many, best of 7, and the ratio to rigid.
 3. cases/s and peak RSS of 1,000-, 10,000- and 100,000-case sweeps through
    `impulse-sweep run CONFIG -j 2 --quiet` as a subprocess. The configs are generated into a
    temporary directory: configs/paper.yaml (Ts = 5 ms) with an n-case grid of damping.K x
@@ -509,6 +514,68 @@ def bench_case(all60, paper) -> dict:
         "background_cores": bg.cores,
         "background_cores_reference": bg_ref.cores,
     }
+
+
+# ------------------------------------------------------------------ 2b. plant variants
+
+# The drive of configs/drive.yaml, joints of about a Harmonic Drive's stiffness, and an I of
+# eq. 20 (a fifth of B) for which the held impulse law is stable on those springs at 5 ms.
+_GEARS = ["drive.gear_ratio=[160, 100, 50]", "drive.rotor_inertia=[5.55e-5, 3.35e-5, 1.75e-5]",
+          "drive.friction=1e-5"]  # fmt: skip
+_MOTOR = ["drive.model=dc_motor", "drive.torque_constant=0.0603", "drive.back_emf=0.0603",
+          "drive.resistance=1.16", "drive.voltage_limit=48",
+          "controller.impulse_mode=hold"]  # fmt: skip
+_SPRINGS = ["joint.stiffness=[2e4, 1e4, 3e3]", "joint.damping=[16.9, 5.8, 1.2]",
+            "controller.impulse_mode=hold",
+            "controller.rotor_inertia=[0.28, 0.067, 0.0088]"]  # fmt: skip
+MODES = {
+    "rigid (the paper)": [],
+    "rigid + rotors, ideal drive": _GEARS,
+    "rigid + DC motors, L = 0": _GEARS + _MOTOR,
+    "rigid + DC motors, L = 1 mH": _GEARS + _MOTOR + ["drive.inductance=1e-3"],
+    "flexible, ideal drive": _GEARS + _SPRINGS,
+    "flexible + DC motors, L = 1 mH": _GEARS + _SPRINGS + _MOTOR + ["drive.inductance=1e-3"],
+}
+
+
+def bench_modes() -> dict:
+    """Group 2b: ms per case of each plant variant; None where the internals are gone."""
+    out: dict = {}
+    settle()
+    with Background() as bg:
+        for name, overrides in MODES.items():
+            space = internal(lambda: load_space(  # noqa: B023
+                PAPER, [*overrides, "sweep.grid.simulation.sampling_time=[0.005]"]))  # noqa: B023
+            blocks = None if space is None else internal(lambda: pack(space.table()))  # noqa: B023
+            if blocks is None:
+                out[name] = None
+                continue
+            n = blocks.sim.shape[1]
+            width = math.lcm(n, lanes_of_engine())
+            tiled = lanes_of(blocks, np.arange(width) % n)
+            metrics = np.empty((width, L.N_METRICS))
+            status = np.empty(width, dtype=np.int64)
+            t = internal(lambda: best_of(  # noqa: B023
+                lambda: simulate_many(tiled, metrics, status), 7))  # noqa: B023
+            ok = t is not None and bool((status == L.STATUS_OK).all())
+            out[name] = None if t is None else {"ms_per_case": t / width * 1e3, "all_ok": ok}
+    out["background_cores"] = bg.cores
+    return out
+
+
+def print_modes(modes: dict) -> None:
+    rigid = (modes.get("rigid (the paper)") or {}).get("ms_per_case")
+    rows = []
+    for name in MODES:
+        found = modes.get(name)
+        if found is None:
+            rows.append((name, NA))
+            continue
+        ratio = "" if rigid is None else f"  {found['ms_per_case'] / rigid:5.2f}x rigid"
+        flag = "" if found["all_ok"] else "  (some diverged: cheaper)"
+        rows.append((name, fmt(found["ms_per_case"], "8.3f", "ms/case") + ratio + flag))
+    title = "2b. one paper case per plant variant (Ts 5 ms, 1 ms RK4 steps, 2 s), one thread"
+    print(table(title, rows, [modes["background_cores"]]), flush=True)
 
 
 # ------------------------------------------------------------------ subprocess measurement
@@ -1153,6 +1220,8 @@ def main(argv: list[str] | None = None) -> int:
         print_dynamics(results["dynamics"])
         results["case"] = bench_case(all60, paper)
         print_case(results["case"])
+        results["modes"] = bench_modes()
+        print_modes(results["modes"])
         results["internals_changed"] = list(CHANGED)
         if CHANGED:
             reasons = "".join(f"\n  {why}" for why in dict.fromkeys(CHANGED))
