@@ -251,11 +251,13 @@ def simulate_lanes(b, w, metrics, status, trajectory):
                 ff1, ff2, ff3 = drive_feedforward(w.drive_k[i], d, ff1, ff2, ff3)
             if b.law[LAW, i] == LAW_IMPULSE:
                 j1, j2, j3 = impulse_law(b.law, i, d, S)
-                _apply(b.law, i, variant, w, ff1, ff2, ff3, j1, j2, j3, ts[i])
+                _apply(b.law, i, variant, w.plant_k[i], w.drive_k[i], ff1, ff2, ff3, j1, j2, j3,
+                       ts[i], S, w.control)  # fmt: skip
             else:
-                j1, j2, j3 = _torque_law(b, w, i, d, ff1, ff2, ff3, ts[i])
+                j1, j2, j3 = _torque_law(b.law, b.loads, w.model_k[i], w.drive_k[i], i, d,
+                                         ff1, ff2, ff3, ts[i], S, w.control)  # fmt: skip
             if dc:
-                _command_voltage(w, i, variant)
+                _command_voltage(w.drive_k[i], S, w.control, i, variant)
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
             if record and i == 0:
                 row = trajectory[step]
@@ -386,11 +388,11 @@ def _track_currents(variant, drive_k, S, E, metrics):
 
 
 @jit_inline
-def _command_voltage(w, i, variant):
+def _command_voltage(dk, S, control, i, variant):
     """A DC motor holds the voltage that gives the torque command at the measured rate."""
-    T, control = HELD_TORQUE, w.control
+    T = HELD_TORQUE
     v1, v2, v3 = voltage_command(
-        w.drive_k[i], w.state, i, rate_row(variant),
+        dk, S, i, rate_row(variant),
         control[T, i], control[T + 1, i], control[T + 2, i],
     )  # fmt: skip
     control[T, i], control[T + 1, i], control[T + 2, i] = v1, v2, v3
@@ -405,32 +407,32 @@ def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
 
 
 @jit_inline
-def _apply(law, i, variant, w, ff1, ff2, ff3, j1, j2, j3, ts):
+def _apply(law, i, variant, k, dk, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
     """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by the impulse.
 
     instant (positions unchanged): rigid joints, qd += (M_plant + diag(B))^-1 J (B = 0: eq.
     20's M_plant^-1 J); flexible joints, the impulse acts on the rotors, theta_dot += J / B.
-    (A DC motor cannot deliver one; the config layer refuses it.)
+    (A DC motor cannot deliver one; the config layer refuses it.) k, dk: the lane's plant and
+    drive constants. The arrays come one by one: a namedtuple of them passed to an inlined
+    step costs a reference count per member and call (30 % of a paper case).
     """
-    T, S, control = HELD_TORQUE, w.state, w.control
+    T = HELD_TORQUE
     if law[IMPULSE_MODE, i] == IMPULSE_HOLD:
         control[T, i], control[T + 1, i] = ff1 + j1 / ts, ff2 + j2 / ts
         control[T + 2, i] = ff3 + j3 / ts
         return
     if variant == PLANT_RIGID:
-        dw1, dw2, dw3 = impulse_response(w.plant_k[i], S[0, i], S[1, i], S[2, i], j1, j2, j3)
+        dw1, dw2, dw3 = impulse_response(k, S[0, i], S[1, i], S[2, i], j1, j2, j3)
         S[3, i] += dw1
         S[4, i] += dw2
         S[5, i] += dw3
     elif variant >= PLANT_FLEXIBLE:
-        dk = w.drive_k[i]
         S[THETA_DOT, i] += j1 / dk[DK_B]
         S[THETA_DOT + 1, i] += j2 / dk[DK_B + 1]
         S[THETA_DOT + 2, i] += j3 / dk[DK_B + 2]
     else:
-        dk = w.drive_k[i]
         dw1, dw2, dw3 = geared_impulse_response(
-            w.plant_k[i], dk[DK_B], dk[DK_B + 1], dk[DK_B + 2], S[0, i], S[1, i], S[2, i],
+            k, dk[DK_B], dk[DK_B + 1], dk[DK_B + 2], S[0, i], S[1, i], S[2, i],
             j1, j2, j3,
         )  # fmt: skip
         S[3, i] += dw1
@@ -440,14 +442,17 @@ def _apply(law, i, variant, w, ff1, ff2, ff3, j1, j2, j3, ts):
 
 
 @jit_inline
-def _torque_law(b, w, i, d, ff1, ff2, ff3, ts):
-    """Hold lane i's torque law's command; return its feedback effort (tau - tau_ff) Ts."""
-    law, S, control, T = b.law, w.state, w.control, HELD_TORQUE
+def _torque_law(law, loads, k, dk, i, d, ff1, ff2, ff3, ts, S, control):
+    """Hold lane i's torque law's command; return its feedback effort (tau - tau_ff) Ts.
+
+    k, dk: the lane's model and drive constants; arrays one by one, as for `_apply`.
+    """
+    T = HELD_TORQUE
     if law[LAW, i] == LAW_PID:
         fb1, fb2, fb3 = pid_law(law, i, d, S, control, ts)
         t1, t2, t3 = ff1 + fb1, ff2 + fb2, ff3 + fb3
     elif law[LAW, i] == LAW_COMPUTED_TORQUE:
-        t1, t2, t3 = computed_torque_law(w.model_k[i], w.drive_k[i], law, b.loads, i, d, S)
+        t1, t2, t3 = computed_torque_law(k, dk, law, loads, i, d, S)
         fb1, fb2, fb3 = t1 - ff1, t2 - ff2, t3 - ff3
     else:  # LAW_FEEDFORWARD
         t1, t2, t3, fb1, fb2, fb3 = ff1, ff2, ff3, 0.0, 0.0, 0.0
