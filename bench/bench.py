@@ -37,7 +37,8 @@
    cases (80, tiled to whole lockstep blocks) with `--set` overrides giving rigid joints (the
    paper), rigid joints with rotors (ideal drive), DC motors (L = 0, and L = 1 mH), flexible
    joints (ideal drive) and flexible joints with DC motors, all held impulses on 1 ms RK4 steps
-   but the rigid and geared instant ones; simulate_many, best of 7, and the ratio to rigid.
+   but the rigid and geared instant ones; simulate_many, timed in turn over 5 rounds (best of 3
+   calls each), the best round of each, and the ratio to rigid.
 3. cases/s and peak RSS of 1,000-, 10,000- and 100,000-case sweeps through
    `impulse-sweep run CONFIG -j 2 --quiet` as a subprocess. The configs are generated into a
    temporary directory: configs/paper.yaml (Ts = 5 ms) with an n-case grid of damping.K x
@@ -538,27 +539,38 @@ MODES = {
 }
 
 
-def bench_modes() -> dict:
-    """Group 2b: ms per case of each plant variant; None where the internals are gone."""
+def bench_modes(rounds: int = 5) -> dict:
+    """Group 2b: ms per case of each plant variant; None where the internals are gone.
+
+    The variants are timed in turn, `rounds` times over (each the best of 3 calls), and each
+    keeps its best round, so that a busy moment of a shared machine hits all of them alike.
+    """
     out: dict = {}
+    work = {}
+    for name, overrides in MODES.items():
+        space = internal(lambda: load_space(  # noqa: B023
+            PAPER, [*overrides, "sweep.grid.simulation.sampling_time=[0.005]"]))  # noqa: B023
+        blocks = None if space is None else internal(lambda: pack(space.table()))  # noqa: B023
+        if blocks is None:
+            out[name] = None
+            continue
+        n = blocks.sim.shape[1]
+        width = math.lcm(n, lanes_of_engine())
+        tiled = lanes_of(blocks, np.arange(width) % n)
+        work[name] = (tiled, np.empty((width, L.N_METRICS)), np.empty(width, dtype=np.int64))
+    best: dict = {name: math.inf for name in work}
     settle()
     with Background() as bg:
-        for name, overrides in MODES.items():
-            space = internal(lambda: load_space(  # noqa: B023
-                PAPER, [*overrides, "sweep.grid.simulation.sampling_time=[0.005]"]))  # noqa: B023
-            blocks = None if space is None else internal(lambda: pack(space.table()))  # noqa: B023
-            if blocks is None:
-                out[name] = None
-                continue
-            n = blocks.sim.shape[1]
-            width = math.lcm(n, lanes_of_engine())
-            tiled = lanes_of(blocks, np.arange(width) % n)
-            metrics = np.empty((width, L.N_METRICS))
-            status = np.empty(width, dtype=np.int64)
-            t = internal(lambda: best_of(  # noqa: B023
-                lambda: simulate_many(tiled, metrics, status), 7))  # noqa: B023
-            ok = t is not None and bool((status == L.STATUS_OK).all())
-            out[name] = None if t is None else {"ms_per_case": t / width * 1e3, "all_ok": ok}
+        for _ in range(rounds):
+            for name, (tiled, metrics, status) in work.items():
+                t = internal(lambda: best_of(  # noqa: B023
+                    lambda: simulate_many(tiled, metrics, status), 3))  # noqa: B023
+                if t is not None:
+                    best[name] = min(best[name], t / tiled.sim.shape[1])
+    for name, (_, _, status) in work.items():
+        ok = bool((status == L.STATUS_OK).all())
+        t = best[name]
+        out[name] = None if math.isinf(t) else {"ms_per_case": t * 1e3, "all_ok": ok}
     out["background_cores"] = bg.cores
     return out
 

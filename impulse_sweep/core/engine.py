@@ -124,12 +124,17 @@ LANES = 16
 
 # What a block of n lanes works in: the plant state S (q1..3, qd1..3, and the variant's
 # further rows, up to MAX_STATE), the controller's memory, and scratch (desired states, arm
-# and drive constants, RK4 inputs, stages and derivatives, the drive loops' torques).
+# and drive constants, RK4 inputs, stages and derivatives).
 Workspace = namedtuple(
     "Workspace",
-    "state control desired model_k plant_k plant_p damping inputs stage derivs "
-    "drive_k drive_q spring current motor link",
+    "state control desired model_k plant_k plant_p damping inputs stage derivs drive_k",
 )
+# What the drive's variants work in besides: the coefficients of their lane loops and the
+# loops' scratch rows (the springs' and motors' torques, the currents, the links' inputs).
+# A kernel given None instead compiles without the drive's code (the paper's plant only):
+# numba prunes `drive is None` branches before typing, so a rigid sweep's cold start does
+# not compile the drive's variants.
+DriveWork = namedtuple("DriveWork", "coefficients spring current motor link")
 
 
 @jit
@@ -147,6 +152,13 @@ def workspace(n):
         np.empty((MAX_STATE, n)),
         np.empty((4, MAX_STATE, n)),
         np.empty((n, N_DRIVE_CONSTANTS)),
+    )
+
+
+@jit
+def drive_work(n):
+    """A DriveWork for blocks of n lanes of the drive's variants."""
+    return DriveWork(
         np.empty((N_DRIVE_COEFFICIENTS, n)),
         np.empty((3, n)),
         np.empty((3, n)),
@@ -182,10 +194,11 @@ def _same_path(b):
 
 
 @jit
-def simulate_lanes(b, w, metrics, status, trajectory):
+def simulate_lanes(b, w, metrics, status, trajectory, drive):
     """Run a block of cases in lockstep; they must share N_SAMPLES, N_SUB and plant variant.
 
-    b: Blocks of (field, n) arrays; w: a Workspace of n lanes; metrics (n, N_METRICS) and
+    b: Blocks of (field, n) arrays; w: a Workspace of n lanes; drive: None for a block of the
+    rigid variant (the paper's plant), else a DriveWork of n lanes; metrics (n, N_METRICS) and
     status (n,) out; if trajectory (N+1, N_TRAJECTORY_COLUMNS) has rows, lane 0's samples are
     recorded into it. A lane whose state is not finite, or whose joint or rotor rate exceeds
     DIVERGENCE_RATE, after a sampling interval is STATUS_DIVERGED and its metrics NaN. Lanes
@@ -202,16 +215,18 @@ def simulate_lanes(b, w, metrics, status, trajectory):
     arm_constants_lanes(b.plant, w.plant_k)
     rigid_coefficients(w.plant_k, w.plant_p)
     drive_constants(b.drive, w.drive_k)
-    drive_coefficients(w.drive_k, w.drive_q)
-    if variant == PLANT_GEARED or variant == PLANT_GEARED_DC:
-        add_rotor_inertia(w.drive_q, w.plant_p)
+    geared = variant == PLANT_GEARED or variant == PLANT_GEARED_DC
+    if drive is not None:
+        drive_coefficients(w.drive_k, drive.coefficients)
+        if geared:
+            add_rotor_inertia(drive.coefficients, w.plant_p)
     ts = b.sim[SAMPLING_TIME].copy()
     h = ts / n_sub
     S, C, E = w.state, w.damping, w.inputs
     for j in range(3):
         for i in range(n):
             C[j, i] = b.loads[DAMPING + j, i]
-            if variant == PLANT_GEARED or variant == PLANT_GEARED_DC:  # b acts on qd
+            if geared:  # rigid joints: the rotor's friction b acts on qd
                 C[j, i] += w.drive_k[i, DK_FRICTION + j]
     for j in range(E.shape[0]):
         for i in range(n):
@@ -222,7 +237,7 @@ def simulate_lanes(b, w, metrics, status, trajectory):
         desired_state(b.task, b.model, i, 0.0, w.desired[i])
         for j in range(RIGID_STATE):
             S[j, i] = w.desired[i, DESIRED_Q + j]
-        if variant != PLANT_RIGID:
+        if drive is not None:
             _start_drive(variant, w.plant_k[i], w.drive_k[i], b.loads, i, S)
     for j in range(w.control.shape[0]):  # held command and PID error sums start at 0
         for i in range(n):
@@ -247,39 +262,49 @@ def simulate_lanes(b, w, metrics, status, trajectory):
         for i in range(n):
             d = w.desired[i]
             ff1, ff2, ff3 = feedforward(w.model_k[i], b.loads, i, d)
-            if variant != PLANT_RIGID:  # the drive's rotors and friction
+            if drive is not None:  # the drive's rotors and friction
                 ff1, ff2, ff3 = drive_feedforward(w.drive_k[i], d, ff1, ff2, ff3)
             if b.law[LAW, i] == LAW_IMPULSE:
                 j1, j2, j3 = impulse_law(b.law, i, d, S)
-                _apply(b.law, i, variant, w.plant_k[i], w.drive_k[i], ff1, ff2, ff3, j1, j2, j3,
-                       ts[i], S, w.control)  # fmt: skip
+                if drive is None:
+                    _apply(b.law, i, w.plant_k[i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
+                else:
+                    _apply_drive(b.law, i, variant, w.plant_k[i], w.drive_k[i], ff1, ff2, ff3,
+                                 j1, j2, j3, ts[i], S, w.control)  # fmt: skip
             else:
                 j1, j2, j3 = _torque_law(b.law, b.loads, w.model_k[i], w.drive_k[i], i, d,
                                          ff1, ff2, ff3, ts[i], S, w.control)  # fmt: skip
-            if dc:
-                _command_voltage(w.drive_k[i], S, w.control, i, variant)
+            if drive is not None:
+                if dc:
+                    _command_voltage(w.drive_k[i], S, w.control, i, variant)
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
             if record and i == 0:
                 row = trajectory[step]
                 row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
                 row[TR_IMPULSE], row[TR_IMPULSE + 1], row[TR_IMPULSE + 2] = j1, j2, j3
-                if dc:
-                    _record_voltage(row, variant, w.drive_k[0], S, w.control)
+                if drive is not None:
+                    if dc:
+                        _record_voltage(row, variant, w.drive_k[0], S, w.control)
         for sub in range(n_sub):
-            if variant == PLANT_RIGID:
+            if drive is None:
                 _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
                 rk4_lanes(w.plant_p, S, E, C, h, w.stage, w.derivs)
-                continue
-            if variant == PLANT_GEARED:
+            elif variant == PLANT_RIGID:  # (a drive block may hold the rigid variant too)
                 _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
+                rk4_lanes(w.plant_p, S, E, C, h, w.stage, w.derivs)
             else:
-                _drive_inputs(b.loads, step * n_sub + sub, w.control, E)
-            if dc:
-                _track_currents(variant, w.drive_k, S, E, metrics)
-            rk4_drive_lanes(variant, w.plant_p, w.drive_q, S, E, C, h, w.stage, w.derivs,
-                            w.spring, w.current, w.motor, w.link)  # fmt: skip
-            if dc:
-                _track_currents(variant, w.drive_k, S, E, metrics)
+                if variant == PLANT_GEARED:
+                    _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
+                else:
+                    _drive_inputs(b.loads, step * n_sub + sub, w.control, E)
+                if dc:
+                    _track_currents(variant, w.drive_k, S, E, metrics)
+                rk4_drive_lanes(
+                    variant, w.plant_p, drive.coefficients, S, E, C, h, w.stage, w.derivs,
+                    drive.spring, drive.current, drive.motor, drive.link,
+                )  # fmt: skip
+                if dc:
+                    _track_currents(variant, w.drive_k, S, E, metrics)
         for i in range(n):
             if alive[i] and not _bounded(S, i, m, variant >= PLANT_FLEXIBLE):
                 alive[i] = False
@@ -407,14 +432,30 @@ def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
 
 
 @jit_inline
-def _apply(law, i, variant, k, dk, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
-    """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by the impulse.
+def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
+    """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by M_plant^-1 J."""
+    T = HELD_TORQUE
+    if law[IMPULSE_MODE, i] == IMPULSE_HOLD:
+        control[T, i], control[T + 1, i] = ff1 + j1 / ts, ff2 + j2 / ts
+        control[T + 2, i] = ff3 + j3 / ts
+    else:  # instant: positions unchanged
+        dw1, dw2, dw3 = impulse_response(k, S[0, i], S[1, i], S[2, i], j1, j2, j3)
+        S[3, i] += dw1
+        S[4, i] += dw2
+        S[5, i] += dw3
+        control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
+
+
+@jit_inline
+def _apply_drive(law, i, variant, k, dk, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
+    """`_apply` with the drive: hold the torque, or jump the rates by the impulse.
 
     instant (positions unchanged): rigid joints, qd += (M_plant + diag(B))^-1 J (B = 0: eq.
     20's M_plant^-1 J); flexible joints, the impulse acts on the rotors, theta_dot += J / B.
     (A DC motor cannot deliver one; the config layer refuses it.) k, dk: the lane's plant and
-    drive constants. The arrays come one by one: a namedtuple of them passed to an inlined
-    step costs a reference count per member and call (30 % of a paper case).
+    drive constants. The arrays come one by one, here and in every per-sample step: a
+    namedtuple of them passed to an inlined step costs a reference count per member and call
+    (30 % of a paper case).
     """
     T = HELD_TORQUE
     if law[IMPULSE_MODE, i] == IMPULSE_HOLD:
@@ -545,18 +586,24 @@ def _new_blocks(like, n):
     )
 
 
-@jit
 def simulate(blocks, metrics, trajectory):
     """Run case 0 of `blocks`; fill metrics (N_METRICS,) and, if it has rows, trajectory.
 
     The case runs as lane 0 of a block of copies of itself, the code path every case takes in
     `simulate_many`, so the results are the same bits. Returns STATUS_OK or STATUS_DIVERGED.
     """
+    rigid = variant_of(blocks.drive, 0) == PLANT_RIGID
+    return simulate_block(blocks, metrics, trajectory, None if rigid else drive_work(LANES))
+
+
+@jit
+def simulate_block(blocks, metrics, trajectory, drive):
+    """`simulate`'s kernel; drive: None (case 0 is of the rigid variant) or a DriveWork."""
     block = _new_blocks(blocks, LANES)
     _take(blocks, np.zeros(LANES, dtype=np.int64), block)
     out = np.empty((LANES, metrics.shape[0]))
     status = np.empty(LANES, dtype=np.int64)
-    simulate_lanes(block, workspace(LANES), out, status, trajectory)
+    simulate_lanes(block, workspace(LANES), out, status, trajectory, drive)
     for j in range(metrics.shape[0]):
         metrics[j] = out[0, j]
     return status[0]
@@ -574,13 +621,20 @@ def simulate_many(blocks, metrics, status):
     order = np.lexsort(keys[::-1])  # stable
     ordered = keys[:, order]
     group = np.concatenate([[0], np.cumsum(np.any(ordered[:, 1:] != ordered[:, :-1], axis=0))])
-    run_blocks(blocks, order, group, metrics, status)
+    rigid = plant[order] == PLANT_RIGID  # the rigid blocks' kernel compiles without the drive
+    if rigid.any():
+        run_blocks(blocks, order[rigid], group[rigid], metrics, status, None)
+    if not rigid.all():
+        run_blocks(blocks, order[~rigid], group[~rigid], metrics, status, drive_work(LANES))
 
 
 @jit
-def run_blocks(blocks, order, group, metrics, status):
-    """simulate_many's loop: group[r] is the group of case order[r], non-decreasing in r."""
-    n = blocks.sim.shape[1]
+def run_blocks(blocks, order, group, metrics, status, drive):
+    """simulate_many's loop: group[r] is the group of case order[r], non-decreasing in r.
+
+    drive: None where every case is of the rigid variant, else a DriveWork of LANES lanes.
+    """
+    n = order.shape[0]  # the cases to run (simulate_many passes each kernel its own)
     block = _new_blocks(blocks, LANES)
     work = workspace(LANES)
     out = np.empty((LANES, metrics.shape[1]))
@@ -595,7 +649,7 @@ def run_blocks(blocks, order, group, metrics, status):
         for lane in range(LANES):  # pad with copies of the last case: the same code path
             columns[lane] = order[min(start + lane, stop - 1)]
         _take(blocks, columns, block)
-        simulate_lanes(block, work, out, codes, no_trajectory)
+        simulate_lanes(block, work, out, codes, no_trajectory, drive)
         for lane in range(stop - start):
             for j in range(out.shape[1]):
                 metrics[order[start + lane], j] = out[lane, j]

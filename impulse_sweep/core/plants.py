@@ -361,11 +361,36 @@ def plant_rhs(variant, P, Q, X, E, C, out, spring, current, motor, link):
 
 
 @jit
+def rk4_geared_lanes(P, Q, S, E, C, h, X, D):
+    """One RK4 step of rigid joints with rotors and the ideal drive, the 6 rows of `rk4_lanes`.
+
+    Its own step rather than `rk4_drive_lanes`'s: choosing the right-hand side in every stage
+    made this, the cheapest drive variant, about 20 % slower (LLVM did not inline the chosen
+    one).
+    """
+    n = S.shape[1]
+    geared_accelerations_lanes(P, Q, S, E, C, D[0])
+    for stage, weight in ((1, 0.5), (2, 0.5), (3, 1.0)):
+        for j in range(RIGID_STATE):
+            for i in range(n):
+                X[j, i] = S[j, i] + weight * h[i] * D[stage - 1, j, i]
+        geared_accelerations_lanes(P, Q, X, E, C, D[stage])
+    for j in range(RIGID_STATE):
+        for i in range(n):
+            S[j, i] += h[i] / 6.0 * (D[0, j, i] + 2.0 * (D[1, j, i] + D[2, j, i]) + D[3, j, i])
+
+
+@jit
 def rk4_drive_lanes(variant, P, Q, S, E, C, h, X, D, spring, current, motor, link):
     """One classic RK4 step of every lane on the whole state of `variant` (`state_size` rows).
 
     The same scheme as `rk4_lanes`, whose arithmetic it repeats row by row; X and D scratch.
+    (Per-variant steps for the others, with their right-hand sides inlined, ran about 10 %
+    faster but took 30 s more to compile cold; the geared variant has its own.)
     """
+    if variant == PLANT_GEARED:
+        rk4_geared_lanes(P, Q, S, E, C, h, X, D)
+        return
     n, m = S.shape[1], state_size(variant)
     plant_rhs(variant, P, Q, S, E, C, D[0], spring, current, motor, link)
     for stage, weight in ((1, 0.5), (2, 0.5), (3, 1.0)):
