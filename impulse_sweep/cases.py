@@ -420,7 +420,16 @@ def _check_drive(table: pd.DataFrame, fail) -> None:
                 "is unstable; set the inductance to 0 (the current follows the voltage at "
                 "once) or simulation.max_step to at most 2.5 L/R",
             )
-    flexible = table["stiffness1"].notna().to_numpy()
+    given = np.array([table[f"stiffness{j}"].notna().to_numpy() for j in (1, 2, 3)])
+    partial = given.any(axis=0) & ~given.all(axis=0)
+    if partial.any():
+        missing = int(np.flatnonzero(~given[:, np.flatnonzero(partial)[0]])[0]) + 1
+        fail(
+            partial,
+            f"joint.stiffness{missing}",
+            "flexible joints need a stiffness on every joint (null on all three: rigid joints)",
+        )
+    flexible = given[0]
     for j in (1, 2, 3):
         rotor = table[f"gear_ratio{j}"].to_numpy(float) ** 2 * table[
             f"drive_rotor_inertia{j}"

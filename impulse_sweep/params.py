@@ -276,9 +276,9 @@ PARAMS: tuple[Param, ...] = (
           fields=("voltage_limit",), optional=True, recorded=True),
     # The joint between the drive and the link: a torsional spring (Spong's model).
     Param("joint.stiffness", _vec("stiffness"), "N m/rad",
-          "k, link side; null: rigid joints", derived="none (rigid)", low=0, low_open=True,
-          typical=(1, 1e8), block="drive", fields=_vec("stiffness"), broadcast=True,
-          optional=True, recorded=True),
+          "k, link side, on all joints or none; null: rigid joints", derived="none (rigid)",
+          low=0, low_open=True, typical=(1, 1e8), block="drive", fields=_vec("stiffness"),
+          broadcast=True, nullable=True, optional=True, recorded=True),
     Param("joint.damping", _vec("joint_damping"), "N m s/rad",
           "d, across the spring (flexible joints only)", default=[0.0, 0.0, 0.0], low=0,
           typical=(0, 1e4), block="drive", fields=_vec("joint_damping"), broadcast=True,

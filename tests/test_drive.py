@@ -369,6 +369,10 @@ BAD = {
         ["joint.stiffness", "drive.rotor_inertia2"],
     ),
     "negative voltage limit": ({"drive": {"voltage_limit": -5}}, ["drive.voltage_limit"]),
+    "one joint without a spring": (
+        {"joint": {"stiffness": [1000, None, 1000]}, "drive": {"rotor_inertia": 1e-4}},
+        ["joint.stiffness2", "every joint"],
+    ),
 }
 
 
