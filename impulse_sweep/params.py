@@ -67,9 +67,9 @@ class Param:
     default : the default as written in YAML; None with `derived` when it depends on others.
     derived : how an unset default is filled (prose, for the docs); "" when `default` is set.
     default_from : the leaf whose resolved value an unset (null) value takes, component by
-        component (the rotor inertia of eq. 20 defaults to the link inertias); a tuple is
-        tried in order, the first non-null source winning per component, and a source may be
-        one of the COMPUTED quantities (B = n^2 J_m).
+        component (the rotor inertia of eq. 20 defaults to the link inertias).
+    default_first : a COMPUTED quantity tried before `default_from`, component by component,
+        where it is not null (eq. 20's rotor inertia: B = n^2 J_m where J_m is given).
     kind : "real", "bool" or a StrEnum of the allowed strings.
     low, high : the allowed closed range; `low_open` makes the low end exclusive (> low).
     typical : (low, high) of physically plausible values; outside, a warning (likely unit slip).
@@ -90,7 +90,8 @@ class Param:
     description: str
     default: Any = None
     derived: str = ""
-    default_from: str | tuple[str, ...] = ""
+    default_from: str = ""
+    default_first: str = ""
     kind: Any = "real"
     low: float | None = None
     high: float | None = None
@@ -108,10 +109,8 @@ class Param:
 
     @property
     def sources(self) -> tuple[str, ...]:
-        """The leaves (or COMPUTED quantities) an unset value defaults from, in order."""
-        if isinstance(self.default_from, str):
-            return (self.default_from,) if self.default_from else ()
-        return self.default_from
+        """The COMPUTED quantity and the leaf an unset value defaults from, in order."""
+        return tuple(s for s in (self.default_first, self.default_from) if s)
 
     @property
     def section(self) -> str:
@@ -185,7 +184,7 @@ PARAMS: tuple[Param, ...] = (
     Param("controller.rotor_inertia", _vec("rotor_inertia"), "kg m^2",
           "I of eq. 20, the inertia that scales the correction impulse",
           derived="B = n^2 J_m where drive.rotor_inertia is given, else the link inertias",
-          default_from=("drive.reflected_inertia", "arm.inertia"), low=0,
+          default_first="drive.reflected_inertia", default_from="arm.inertia", low=0,
           typical=(0, 100), block="law",
           fields=_vec("rotor_inertia"), broadcast=True, optional=True, recorded=True),
     Param("controller.position_gain", ("position_gain",), "1/s",
@@ -296,7 +295,7 @@ DERIVED_FIELDS = {
 }
 
 
-# Quantities a default may come from (`default_from`) besides the leaves, per component: the
+# Quantities a default may come from (`default_first`) besides the leaves, per component: the
 # arguments' leaves and the function of their values (NaN/None in, NaN/None out).
 COMPUTED = {
     # B = n^2 J_m, the rotor inertia reflected to the joint (where drive.rotor_inertia is given)
