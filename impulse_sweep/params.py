@@ -49,6 +49,13 @@ class PayloadModel(StrEnum):
     mass = "mass"
 
 
+class DriveModel(StrEnum):
+    """What turns the controller's command into joint torque (docs/model.md, section 10)."""
+
+    ideal = "ideal"  # the commanded torque acts (the paper)
+    dc_motor = "dc_motor"  # a DC motor behind a gear: the command is a voltage
+
+
 class ImpulseMode(StrEnum):
     """How the correction impulse of eq. 20 acts: a rate jump, or a torque held over Ts."""
 
@@ -68,6 +75,8 @@ class Param:
     derived : how an unset default is filled (prose, for the docs); "" when `default` is set.
     default_from : the leaf whose resolved value an unset (null) value takes, component by
         component (the rotor inertia of eq. 20 defaults to the link inertias).
+    default_first : a COMPUTED quantity tried before `default_from`, component by component,
+        where it is not null (eq. 20's rotor inertia: B = n^2 J_m where J_m is given).
     kind : "real", "bool" or a StrEnum of the allowed strings.
     low, high : the allowed closed range; `low_open` makes the low end exclusive (> low).
     typical : (low, high): physically plausible values are low <= value < high; a value
@@ -80,7 +89,8 @@ class Param:
     optional : the whole leaf may be null (null = the derived default).
     required : no default at all (must be written).
     recorded : written to cases.parquet beside the swept columns even when not swept.
-    required_by : the values of controller.law that need this leaf set (a gain of that law).
+    required_by : the values of `required_when` that need this leaf set (a gain of a law).
+    required_when : the choice leaf whose values `required_by` lists (controller.law).
     """
 
     path: str
@@ -90,6 +100,7 @@ class Param:
     default: Any = None
     derived: str = ""
     default_from: str = ""
+    default_first: str = ""
     kind: Any = "real"
     low: float | None = None
     high: float | None = None
@@ -103,6 +114,12 @@ class Param:
     required: bool = False
     recorded: bool = False
     required_by: tuple[str, ...] = ()
+    required_when: str = "controller.law"
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        """The COMPUTED quantity and the leaf an unset value defaults from, in order."""
+        return tuple(s for s in (self.default_first, self.default_from) if s)
 
     @property
     def section(self) -> str:
@@ -189,7 +206,8 @@ PARAMS: tuple[Param, ...] = (
           default="impulse", kind=Law, block="law", fields=("law",), recorded=True),
     Param("controller.rotor_inertia", _vec("rotor_inertia"), "kg m^2",
           "I of eq. 20, the inertia that scales the correction impulse",
-          derived="the arm's link inertias", default_from="arm.inertia", low=0,
+          derived="B = n^2 J_m where drive.rotor_inertia is given, else the link inertias",
+          default_first="drive.reflected_inertia", default_from="arm.inertia", low=0,
           typical=(0, 100), block="law",
           fields=_vec("rotor_inertia"), broadcast=True, optional=True, recorded=True),
     Param("controller.position_gain", ("position_gain",), "1/s",
@@ -243,6 +261,53 @@ PARAMS: tuple[Param, ...] = (
     Param("disturbance.force", _vec("disturbance_force", 2), "N",
           "tip force [fx, fy] of the step disturbance", default=[0.0, 0.0],
           typical=(-1e4, 1e4), block="loads", fields=_vec("disturbance_force", 2)),
+    # The drive (the paper's future work): a motor behind a gear of ratio n at each joint.
+    Param("drive.model", ("drive_model",), "",
+          "ideal: the commanded torque acts; dc_motor: the command is a voltage",
+          default="ideal", kind=DriveModel, block="drive", fields=("drive_model",),
+          recorded=True),
+    Param("drive.gear_ratio", _vec("gear_ratio"), "", "n, motor turns per joint turn",
+          default=[1.0, 1.0, 1.0], low=0, low_open=True, typical=(1, 1000), block="drive",
+          fields=_vec("gear_ratio"), broadcast=True, recorded=True),
+    Param("drive.rotor_inertia", _vec("drive_rotor_inertia"), "kg m^2",
+          "J_m, motor side (rotor, wave generator); B = n^2 J_m at the joint",
+          derived="0 (no rotor), null per joint too", low=0, typical=(0, 1e-2), block="drive",
+          fields=_vec("drive_rotor_inertia"), broadcast=True, nullable=True, optional=True,
+          recorded=True),
+    Param("drive.friction", _vec("friction"), "N m s/rad",
+          "b_m, viscous, motor side; b = n^2 b_m at the joint", default=[0.0, 0.0, 0.0],
+          low=0, typical=(0, 1e-1), block="drive", fields=_vec("friction"), broadcast=True,
+          recorded=True),
+    Param("drive.torque_constant", _vec("torque_constant"), "N m/A",
+          "k_t (required by dc_motor)", derived="none (required by dc_motor)", low=0,
+          low_open=True, typical=(1e-3, 10), block="drive", fields=_vec("torque_constant"),
+          broadcast=True, optional=True, recorded=True, required_by=("dc_motor",),
+          required_when="drive.model"),
+    Param("drive.back_emf", _vec("back_emf"), "V s/rad", "k_b (required by dc_motor)",
+          derived="none (required by dc_motor)", low=0, low_open=True, typical=(1e-3, 10),
+          block="drive", fields=_vec("back_emf"), broadcast=True, optional=True, recorded=True,
+          required_by=("dc_motor",), required_when="drive.model"),
+    Param("drive.resistance", _vec("resistance"), "ohm",
+          "R, terminal resistance (required by dc_motor)",
+          derived="none (required by dc_motor)", low=0, low_open=True, typical=(1e-3, 1e3),
+          block="drive", fields=_vec("resistance"), broadcast=True, optional=True,
+          recorded=True, required_by=("dc_motor",), required_when="drive.model"),
+    Param("drive.inductance", _vec("inductance"), "H",
+          "L; 0: the current follows the voltage at once", default=[0.0, 0.0, 0.0], low=0,
+          typical=(0, 1), block="drive", fields=_vec("inductance"), broadcast=True,
+          recorded=True),
+    Param("drive.voltage_limit", ("voltage_limit",), "V", "the voltage V is clipped to +-this",
+          derived="none (no limit)", low=0, low_open=True, typical=(0.1, 1e4), block="drive",
+          fields=("voltage_limit",), optional=True, recorded=True),
+    # The joint between the drive and the link: a torsional spring (Spong's model).
+    Param("joint.stiffness", _vec("stiffness"), "N m/rad",
+          "k, link side, on all joints or none; null: rigid joints", derived="none (rigid)",
+          low=0, low_open=True, typical=(1, 1e8), block="drive", fields=_vec("stiffness"),
+          broadcast=True, nullable=True, optional=True, recorded=True),
+    Param("joint.damping", _vec("joint_damping"), "N m s/rad",
+          "d, across the spring (flexible joints only)", default=[0.0, 0.0, 0.0], low=0,
+          typical=(0, 1e4), block="drive", fields=_vec("joint_damping"), broadcast=True,
+          recorded=True),
 )  # fmt: skip
 
 BY_PATH: dict[str, Param] = {p.path: p for p in PARAMS}
@@ -253,6 +318,17 @@ SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(p.section for p in PARAMS))
 DERIVED_FIELDS = {
     "sim": ("n_samples", "n_sub"),
     "loads": ("disturbance_step",),
+}
+
+
+# Quantities a default may come from (`default_first`) besides the leaves, per component: the
+# arguments' leaves and the function of their values (NaN/None in, NaN/None out).
+COMPUTED = {
+    # B = n^2 J_m, the rotor inertia reflected to the joint (where drive.rotor_inertia is given)
+    "drive.reflected_inertia": (
+        ("drive.gear_ratio", "drive.rotor_inertia"),
+        lambda n, j: n * n * j,
+    ),
 }
 
 
@@ -344,6 +420,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "feedforward_impulse": ("N m s", "feedforward impulse summed over the three joints"),
     "total_impulse": ("N m s", "correction plus feedforward impulse"),
     "impulse_ratio": ("", "correction impulse / total impulse (Table 2)"),
+    **_per_joint("peak_current", "A",
+                 "largest abs(current) of motor {j} over the substeps (dc_motor; else null)"),
+    "electrical_energy": ("J", "integral of sum V i of the motors (dc_motor; else null)"),
 }  # fmt: skip
 SIGNALS: dict[str, tuple[str, str]] = {
     "t": ("s", "time of the sample"),
@@ -356,6 +435,9 @@ SIGNALS: dict[str, tuple[str, str]] = {
     **_per_joint("qd_des", "rad/s", "desired joint {j} rate"),
     **_per_joint("tau_ff", "N m", "feedforward torque of joint {j} over the interval (eq. 16)"),
     **_per_joint("impulse", "N m s", "correction impulse J of joint {j} at the sample (eq. 20)"),
+    **_per_joint("theta", "rad", "motor {j}'s link-side angle (flexible joints; else NaN)"),
+    **_per_joint("voltage", "V", "voltage of motor {j} held from the sample on (dc_motor)"),
+    **_per_joint("current", "A", "current of motor {j} at the sample (dc_motor with L > 0)"),
 }  # fmt: skip
 BOOKKEEPING: dict[str, tuple[str, str]] = {
     "case_id": ("", "case number in the sweep's expansion order"),

@@ -275,7 +275,7 @@ def is_complete(out_dir: Path, digest: str, n_cases: int) -> dict | None:
 
 
 def engine_compiled(kernel: str = "run_blocks") -> bool:
-    """Whether an engine kernel ('run_blocks' of a sweep, 'simulate' of one trajectory) is
+    """Whether an engine kernel ('run_blocks' of a sweep, 'simulate_block' of one trajectory) is
     compiled for this code: in this process, or in Numba's on-disk cache (cheap: it reads the
     kernel's cache index, which is keyed on core's sources).
 

@@ -65,6 +65,9 @@ def test_summary_shows_config_counts_swept_values_metric_ranges_and_files(tiny):
     assert "  damping_K                 3 value(s) (1/s): 0, 0.9, 1.9" in text
     assert "  simulation_sampling_time  2 value(s) (s): 0.005, 0.01" in text
     for metric in METRIC_NAMES:
+        if cases[metric].isna().all():  # the drive's metrics under the ideal drive: null
+            assert not [x for x in text.splitlines() if x.split()[:1] == [metric]]
+            continue
         values = cases[metric].to_numpy()
         order = np.argsort(values, kind="stable")
         (line,) = [x for x in text.splitlines() if x.split()[:1] == [metric]]

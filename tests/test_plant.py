@@ -7,6 +7,7 @@ of link 3, with inertia as well as weight.
 
 import naive
 import numpy as np
+import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
@@ -101,7 +102,8 @@ def test_the_payload_as_a_mass_changes_the_results_it_should():
     mass = simulate_case(space({**BASE, "payload": {"force": 20.0, "model": "mass"}})).metrics
     none = simulate_case(space({**BASE, "payload": {"force": 0.0, "model": "mass"}})).metrics
     assert mass["peak_err_x"] != force["peak_err_x"]  # inertia as well as weight
-    assert none == simulate_case(space({**BASE, "payload": {"force": 0.0}})).metrics
+    plain = simulate_case(space({**BASE, "payload": {"force": 0.0}})).metrics
+    assert pd.Series(none).equals(pd.Series(plain))  # NaN (the drive's metrics) equal too
 
 
 @pytest.mark.parametrize(

@@ -105,7 +105,7 @@ def test_a_cold_engine_cache_is_announced(tmp_path, monkeypatch):
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="no cache")
 def test_the_cold_cache_is_told_from_the_kernels_cache_index(tmp_path):
-    check = "from impulse_sweep.runner import engine_compiled as c; print(c(), c('simulate'))"
+    check = "from impulse_sweep.runner import engine_compiled as c; print(c(), c('simulate_block'))"
     fresh = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty")}
     cold = subprocess.run([sys.executable, "-c", check], env=fresh, capture_output=True, text=True)
     assert cold.stdout.split() == ["False", "False"], cold.stderr

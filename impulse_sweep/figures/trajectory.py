@@ -55,6 +55,13 @@ _PANELS: dict[str, list[tuple[str | None, Any, str]]] = {
        for j in (1, 2, 3)},
     **{f"impulse{j}": [(None, f"impulse{j}", _label(f"impulse{j}", f"correction impulse {j}"))]
        for j in (1, 2, 3)},
+    # The drive and flexible joints (docs/drive.md): NaN where the plant has none.
+    **{f"theta{j}": [(None, f"theta{j}", _label(f"theta{j}", f"motor angle {j}"))]
+       for j in (1, 2, 3)},
+    **{f"voltage{j}": [(None, f"voltage{j}", _label(f"voltage{j}", f"motor voltage {j}"))]
+       for j in (1, 2, 3)},
+    **{f"current{j}": [(None, f"current{j}", _label(f"current{j}", f"motor current {j}"))]
+       for j in (1, 2, 3)},
 }  # fmt: skip
 _GROUPS = {
     "error": ("error_x", "error_y", "error_phi"),  # three panels (Figs. 6-8)
@@ -62,6 +69,9 @@ _GROUPS = {
     "rates": ("rate1", "rate2", "rate3"),
     "tau_ff": ("tau_ff1", "tau_ff2", "tau_ff3"),
     "impulse": ("impulse1", "impulse2", "impulse3"),
+    "theta": ("theta1", "theta2", "theta3"),
+    "voltage": ("voltage1", "voltage2", "voltage3"),
+    "current": ("current1", "current2", "current3"),
 }
 _PANELS |= {name: [p for part in parts for p in _PANELS[part]] for name, parts in _GROUPS.items()}
 What = StrEnum("What", {name: name for name in _PANELS})
