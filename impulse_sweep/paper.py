@@ -5,6 +5,13 @@ combination of the other swept values (payload known, impulse mode, rotor inerti
 distance to the paper is the mean over Table 2's 20 numbers of |log10(ours / paper)|, so 0 is
 a perfect match and 0.3 means a factor of 2 on average, whatever the unit. Its trend score
 counts the columns that fall from K = 0 to K = 1.9, as all five do in the paper.
+
+Table 2's ratio column is compared with `impulse_ratio_paper` (correction impulse over the
+desired motion's generalized momentum, `desired_momentum`), not with `impulse_ratio`: the
+paper's four ratios are 133, 128, 95 and 85 over one constant, 1844.942 "kg m^2/sec", so its
+total does not depend on K and is not correction plus feedforward. That the constant is the
+momentum sum_k sum_j |(M(q_d) qd_d)_j| (1,632 for Table 1's arm, 2,027 with the payload as a
+2.04 kg tip mass) is a hypothesis (docs/paper-comparison.md).
 """
 
 from __future__ import annotations
@@ -24,13 +31,27 @@ PAPER_TABLE2 = pd.DataFrame(
         "peak_err_y": (0.00030, 0.00029, 0.00027, 0.00025),
         "peak_err_phi": (0.01297, 0.01173, 0.00633, 0.00508),
         "correction_impulse": (133.0, 128.0, 95.0, 85.0),
-        "impulse_ratio": (0.072, 0.069, 0.052, 0.046),
+        "impulse_ratio_paper": (0.072, 0.069, 0.052, 0.046),
     }
 )
-METRICS = tuple(TABLE2_COLUMNS.values())
+# Our metric for each of Table 2's columns (the ratio: see the module docstring).
+METRICS = tuple(
+    "impulse_ratio_paper" if m == "impulse_ratio" else m for m in TABLE2_COLUMNS.values()
+)
 # Swept columns that choose the Table 2 row rather than the variant.
 _ROW_COLUMNS = {"damping_K", "damping_K1", "damping_K2", "damping_K3"}
 _ROW_COLUMNS |= {"simulation_sampling_time", "damping_C", "damping_C1", "damping_C2", "damping_C3"}
+
+
+def table2_distance(values: np.ndarray) -> float:
+    """The mean over Table 2's 20 numbers of |log10(ours / paper)|.
+
+    values : (4, 5) array, rows K = 0, 0.1, 0.9, 1.9, columns METRICS. NaN where a value is
+    NaN; inf where one is 0.
+    """
+    paper = PAPER_TABLE2[list(METRICS)].to_numpy()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return float(np.mean(np.abs(np.log10(np.asarray(values, dtype=float) / paper))))
 
 
 def rank_variants(results: Results) -> pd.DataFrame:
@@ -39,6 +60,12 @@ def rank_variants(results: Results) -> pd.DataFrame:
     A variant lacking one of the paper's four cases, or with a case that is not ok, is left out.
     """
     cases = results.cases
+    missing = [m for m in METRICS if m not in cases.columns]
+    if missing:
+        raise ResultsError(
+            f"{results.path}: no column {', '.join(missing)} (results of an older version); "
+            "run the sweep again"
+        )
     variant = [c for c in results.swept_columns if c not in _ROW_COLUMNS]
     K1 = cases["K1"].to_numpy(float)
     uniform = np.isclose(K1, cases["K2"], rtol=RTOL, atol=ATOL) & np.isclose(
@@ -47,7 +74,6 @@ def rank_variants(results: Results) -> pd.DataFrame:
     at_ts = np.isclose(cases["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
     table = cases[uniform & at_ts].copy()
     keys = {c: hashable(table[c]) for c in variant}
-    paper = PAPER_TABLE2[list(METRICS)].to_numpy()
     rows = []
     groups = table.groupby(list(keys.values()), sort=False) if variant else [((), table)]
     for key, group in groups:
@@ -58,7 +84,7 @@ def rank_variants(results: Results) -> pd.DataFrame:
         if (ours["status"] != "ok").any():
             continue
         values = ours[list(METRICS)].to_numpy(float)
-        distance = float(np.mean(np.abs(np.log10(values / paper))))
+        distance = table2_distance(values)
         trend = int(np.sum(values[-1] < values[0]))
         key = key if isinstance(key, tuple) else (key,)
         rows.append({**dict(zip(variant, key, strict=True)), "distance": distance,

@@ -299,6 +299,7 @@ def simulate(case):
     error_sum = np.zeros(3)
     err = np.zeros((N + 1, 3))
     corr, ff = np.zeros(3), np.zeros(3)
+    momentum = 0.0  # sum over the sampling instants of |M_plant(q_d) qd_d|, all joints
     with np.errstate(all="ignore"):
         for k in range(N + 1):
             t = k * Ts
@@ -325,6 +326,7 @@ def simulate(case):
             traj[k, col["impulse1"] : col["impulse1"] + 3] = imp
             corr += np.abs(imp)
             ff += np.abs(tau_ff) * Ts
+            momentum += np.abs(mass_matrix(q_d, plant) @ qd_d).sum()
             try:
                 if law["law"] != L.LAW_IMPULSE:
                     pass  # tau set by the torque law
@@ -353,6 +355,8 @@ def simulate(case):
         metrics[L.FEEDFORWARD_IMPULSE + 3] = ff.sum()
         metrics[L.TOTAL_IMPULSE] = corr.sum() + ff.sum()
         metrics[L.IMPULSE_RATIO] = corr.sum() / metrics[L.TOTAL_IMPULSE]
+        metrics[L.DESIRED_MOMENTUM] = momentum
+        metrics[L.IMPULSE_RATIO_PAPER] = corr.sum() / momentum
     return metrics, L.STATUS_OK, traj
 
 

@@ -56,3 +56,25 @@ def test_compare_prints_the_ranking(results):
     output = CliRunner().invoke(app, ["compare", str(results.path), "--format", "csv"])
     assert output.exit_code == 0, output.output
     assert output.output.splitlines()[0].startswith("payload_known,distance,trend,cases")
+
+
+@pytest.mark.parametrize(
+    "sets, momentum",
+    [
+        ([], 1632.03),  # Table 1's arm
+        (["payload.model=mass"], 2027.12),  # with the 20 N payload as a 2.04 kg tip mass
+    ],
+)
+def test_desired_momentum_is_the_size_of_the_papers_total_impulse(sets, momentum):
+    """Table 2's ratios are 133 .. 85 over one constant, 1844.942 (Section 3): a total that does
+    not depend on K. The desired motion's momentum sum_k sum_j |(M(q_d) qd_d)_j| at Ts = 5 ms
+    is of that size and does not depend on K either (issue 10's hypothesis)."""
+    from impulse_sweep import simulate_case
+
+    space = load_space(PAPER, ["sweep={grid: {damping.K: [0.0, 1.9]}}", *sets])
+    first, last = (simulate_case(space, i).metrics for i in (0, 1))
+    assert first["desired_momentum"] == pytest.approx(momentum, abs=0.01)
+    assert last["desired_momentum"] == first["desired_momentum"]  # K does not enter it
+    for metrics in (first, last):
+        ratio = metrics["correction_impulse"] / metrics["desired_momentum"]
+        assert metrics["impulse_ratio_paper"] == ratio

@@ -19,8 +19,10 @@ import numpy as np
 from .dynamics import (
     N_COEFFICIENTS,
     N_CONSTANTS,
+    absolute_inertia,
     arm_constants_lanes,
     impulse_response,
+    link_trig,
     rigid_coefficients,
 )
 from .jit import jit, jit_inline
@@ -30,6 +32,7 @@ from .layout import (
     CONTROL_STATE,
     CORRECTION_IMPULSE,
     DAMPING,
+    DESIRED_MOMENTUM,
     DESIRED_POSE,
     DESIRED_Q,
     DESIRED_QD,
@@ -43,6 +46,7 @@ from .layout import (
     IMPULSE_HOLD,
     IMPULSE_MODE,
     IMPULSE_RATIO,
+    IMPULSE_RATIO_PAPER,
     LAW,
     LAW_COMPUTED_TORQUE,
     LAW_IMPULSE,
@@ -184,6 +188,7 @@ def simulate_lanes(b, w, metrics, status, trajectory):
             else:
                 j1, j2, j3 = _torque_law(b, w, i, d, ff1, ff2, ff3, ts[i])
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
+            _add_momentum(metrics[i], w.plant_k[i], d)
             if record and i == 0:
                 row = trajectory[step]
                 row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
@@ -240,6 +245,25 @@ def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
     for j, (ff, jk) in enumerate(((ff1, j1), (ff2, j2), (ff3, j3))):
         m[CORRECTION_IMPULSE + j] += abs(jk)
         m[FEEDFORWARD_IMPULSE + j] += abs(ff) * ts
+
+
+@jit_inline
+def _add_momentum(m, k, d):
+    """Sum |M_plant(q_d) qd_d| over the joints at a sampling instant (`desired_momentum`).
+
+    The generalized momentum of the desired motion in the plant: M qd = L^T D(a) ad with the
+    absolute rates ad = L qd (core.dynamics); k are the plant's constants of the lane.
+    """
+    q, qd = DESIRED_Q, DESIRED_QD
+    c1, s1, c2, s2, c3, s3 = link_trig(d[q], d[q + 1], d[q + 2])
+    (d11, d12, d13, d22, d23, d33), _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    ad1 = d[qd]
+    ad2 = ad1 + d[qd + 1]
+    ad3 = ad2 + d[qd + 2]
+    p1 = d11 * ad1 + d12 * ad2 + d13 * ad3
+    p2 = d12 * ad1 + d22 * ad2 + d23 * ad3
+    p3 = d13 * ad1 + d23 * ad2 + d33 * ad3
+    m[DESIRED_MOMENTUM] += abs(p1 + p2 + p3) + abs(p2 + p3) + abs(p3)
 
 
 @jit_inline
@@ -300,6 +324,7 @@ def _finish(m, n_samples, ok):
     correction = m[CORRECTION_IMPULSE + 3]
     m[TOTAL_IMPULSE] = correction + m[FEEDFORWARD_IMPULSE + 3]
     m[IMPULSE_RATIO] = correction / m[TOTAL_IMPULSE]
+    m[IMPULSE_RATIO_PAPER] = correction / m[DESIRED_MOMENTUM]
 
 
 @jit

@@ -86,12 +86,17 @@ METRIC_NAMES = (
     "correction_impulse1", "correction_impulse2", "correction_impulse3", "correction_impulse",
     "feedforward_impulse1", "feedforward_impulse2", "feedforward_impulse3", "feedforward_impulse",
     "total_impulse", "impulse_ratio",
+    # Hypothesis for Table 2's "total impulse" (docs/paper-comparison.md): the generalized
+    # momentum of the desired motion, sum_k sum_j |(M_plant(q_d) qd_d)_j| over the sampling
+    # instants, and the correction impulse over it.
+    "desired_momentum", "impulse_ratio_paper",
 )  # fmt: skip
 N_METRICS = len(METRIC_NAMES)
 _M = _indices(METRIC_NAMES)
 PEAK_ERR, FINAL_ERR, RMS_ERR = _M["peak_err_x"], _M["final_err_x"], _M["rms_err_x"]
 CORRECTION_IMPULSE, FEEDFORWARD_IMPULSE = _M["correction_impulse1"], _M["feedforward_impulse1"]
 TOTAL_IMPULSE, IMPULSE_RATIO = _M["total_impulse"], _M["impulse_ratio"]
+DESIRED_MOMENTUM, IMPULSE_RATIO_PAPER = _M["desired_momentum"], _M["impulse_ratio_paper"]
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1

@@ -21,8 +21,8 @@ from ..runner import CASES_FILE
 _UNITS = (
     (r"(peak|final|rms)_err_[xy]", "m"),
     (r"(peak|final|rms)_err_phi", "rad"),
-    (r"(correction|feedforward)_impulse\d?|total_impulse", "N m s"),
-    (r"impulse_ratio", ""),
+    (r"(correction|feedforward)_impulse\d?|total_impulse|desired_momentum", "N m s"),
+    (r"impulse_ratio(_paper)?", ""),
     (r"(damping_)?K\d?|(controller_)?position_gain", "1/s"),
     (r"(damping_)?C\d?", "N m s/rad"),
     (r"(simulation_)?(sampling_time|t_end|max_step)|(trajectory_)?duration", "s"),
@@ -42,6 +42,8 @@ _NAMES = {
 _SPECIAL_NAMES = {
     "total_impulse": "total impulse",
     "impulse_ratio": "correction / total impulse",
+    "desired_momentum": "desired momentum, summed",
+    "impulse_ratio_paper": "correction impulse / desired momentum",
     "sampling_time": "sampling time T_s",
     "simulation_sampling_time": "sampling time T_s",
 }
