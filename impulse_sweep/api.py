@@ -20,7 +20,17 @@ def load_space(
     Raises `impulse_sweep.config.ConfigError` naming the file, the field and the rule broken.
     """
     loaded, raw = config.load(Path(path), list(overrides))
-    return expand(loaded, raw, str(path), max_cases)
+    space = expand(loaded, raw, str(path), max_cases)
+    _check_optimize(space)
+    return space
+
+
+def _check_optimize(space: CaseSpace) -> None:
+    """An optimize section is checked against the sweep's cases by every command."""
+    if space.config.optimize is not None:
+        from .optimize import check_space
+
+        check_space(space)
 
 
 def load_case(path: str | Path, case: int = 0, overrides: Sequence[str] = ()) -> CaseSpace:
@@ -36,6 +46,7 @@ def load_case(path: str | Path, case: int = 0, overrides: Sequence[str] = ()) ->
     loaded, raw = config.load(Path(path))
     loaded, raw = config.apply(loaded, raw, shapes_sweep, source)
     space = expand(loaded, raw, source)  # the whole sweep checked, as for `run`
+    _check_optimize(space)
     if not 0 <= case < space.n_cases:
         raise ConfigError(f"--case {case}: the config has cases 0..{space.n_cases - 1}")
     row = space.cases(np.array([case]))

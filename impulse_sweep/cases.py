@@ -221,8 +221,12 @@ class CaseSpace:
         stop = self.n_cases if stop is None else min(stop, self.n_cases)
         return self.cases(np.arange(start, stop, dtype=np.int64))
 
-    def cases(self, case_id: np.ndarray) -> pd.DataFrame:
-        """The given cases: case_id, a column per swept path, every resolved flat field."""
+    def cases(self, case_id: np.ndarray, resolved: bool = True) -> pd.DataFrame:
+        """The given cases: case_id, a column per swept path, every resolved flat field.
+
+        resolved False leaves the derived defaults unset (NaN), for a caller that sets more
+        fields before `resolve` (an optimizer's candidates on these cases).
+        """
         case_id = np.asarray(case_id, dtype=np.int64)
         columns: dict[str, Any] = {"case_id": case_id}
         flat = {c: np.full(len(case_id), v) for c, v in self.base.items()}
@@ -240,7 +244,8 @@ class CaseSpace:
                 columns[label_column(path)] = picked
                 (flat_column,) = columns_of(path)
                 flat[flat_column] = picked
-        return resolve(pd.DataFrame({**columns, **flat}))
+        frame = pd.DataFrame({**columns, **flat})
+        return resolve(frame) if resolved else frame
 
     def check(self, block: int = 65_536) -> None:
         """Check every case's cross-field rules and path; ConfigError names the first failure."""
@@ -295,7 +300,8 @@ class CaseTable:
 
 
 def _config_digest(config: Config) -> str:
-    text = json.dumps(config.model_dump(mode="json"), sort_keys=True)
+    # The optimize section does not change a sweep's cases (run ignores it).
+    text = json.dumps(config.model_dump(mode="json", exclude={"optimize"}), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

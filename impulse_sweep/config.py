@@ -191,11 +191,105 @@ class Sweep(Section):
     sample: Sample | None = None
 
 
+# --- optimize: a search over some leaf paths (impulse_sweep.optimize; run and simulate ignore
+# it but check it). Objectives and constraints name a metric, aggregated over a candidate's
+# scenarios by `stat`, or table2_distance.
+OPTIMIZE_STATS = ("max", "mean", "min", "p50", "p90", "p95", "p99")
+OPTIMIZE_METHODS = ("auto", "de", "nsga2")
+OPTIMIZE_KEYS = (
+    "variables", "minimize", "subject_to", "stat", "method", "budget", "population", "seed",
+)  # fmt: skip
+TABLE2_DISTANCE = "table2_distance"
+
+
+def optimize_targets() -> tuple[str, ...]:
+    """What `minimize` and `subject_to` may name: every metric, and table2_distance."""
+    from .core.layout import METRIC_NAMES
+
+    return (*METRIC_NAMES, TABLE2_DISTANCE)
+
+
+Interval = Annotated[list[Real], Field(min_length=2, max_length=2)]  # [low, high]
+
+
+class Optimize(Section):
+    """`optimize`: variables (leaf path -> [low, high] or {choice: [...]}), the metric(s) to
+    minimize, constraints `COLUMN OP NUMBER`, the stat over a candidate's scenarios, the
+    method, the budget (simulated cases) and the seed."""
+
+    variables: Annotated[dict[str, Interval | Choice], Field(min_length=1)]
+    minimize: str | Annotated[list[str], Field(min_length=1)]
+    subject_to: list[str] = []
+    stat: Literal[OPTIMIZE_STATS] = "max"
+    method: Literal[OPTIMIZE_METHODS] = "auto"
+    budget: Annotated[int, Field(ge=1)]
+    population: Annotated[int, Field(ge=5)] | None = None  # candidates per generation
+    seed: Annotated[int, Field(ge=0)] = 0
+
+    @model_validator(mode="after")
+    def _checks(self) -> Optimize:
+        owner: dict[str, str] = {}
+        for path, spec in self.variables.items():
+            found = params.split_path(path)
+            if found is None or path in SET_ONLY_PATHS:
+                raise ValueError(
+                    f"variables.{path}: unknown path; a leaf path as sweep axes take it "
+                    "(e.g. controller.position_gain, damping.K3)"
+                )
+            param, component = found
+            for column in params.columns_of(path):
+                if column in owner:
+                    raise ValueError(f"variables.{path}: sets {column}, as {owner[column]} does")
+                owner[column] = path
+            if isinstance(spec, Choice):
+                continue
+            low, high = spec
+            if param.kind != "real":
+                raise ValueError(f"variables.{path}: not a number; give {{choice: [...]}}")
+            if param.size and component is None and not param.broadcast:
+                raise ValueError(f"variables.{path}: a vector; give one component")
+            if low > high:
+                raise ValueError(f"variables.{path}: [low, high] needs low <= high, got {spec}")
+        objectives = self.objectives
+        targets = optimize_targets()
+        for name in objectives:
+            if name not in targets:
+                allowed = ", ".join(targets)
+                raise ValueError(f"minimize: unknown metric {name!r}; allowed: {allowed}")
+        if len(set(objectives)) < len(objectives):
+            raise ValueError(f"minimize: a metric named twice in {objectives}")
+        if self.method == "de" and len(objectives) > 1:
+            raise ValueError(
+                f"method: de minimizes one objective, got {len(objectives)}; use nsga2 or auto"
+            )
+        from .errors import SelectionError
+        from .results.select import parse_constraint
+
+        for i, text in enumerate(self.subject_to, start=1):
+            try:
+                column = parse_constraint(text).column
+            except SelectionError as error:
+                raise ValueError(f"subject_to {i}: {error}") from None
+            if column not in targets:
+                raise ValueError(
+                    f"subject_to {i}: {text!r}: {column!r} is not a metric; allowed: "
+                    f"{', '.join(targets)}"
+                )
+        return self
+
+    @property
+    def objectives(self) -> list[str]:
+        """The metrics minimized, in order (one: a single-objective search)."""
+        return [self.minimize] if isinstance(self.minimize, str) else list(self.minimize)
+
+
 class _Config(Section):
-    """A config: name, arm, the registry's sections (see `Config`) and the sweep."""
+    """A config: name, arm, the registry's sections (see `Config`), the sweep and optimize."""
 
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
     arm: str | ArmSpec = "yang3r"
+    # Left out of dumps when absent, so a config without it hashes as before.
+    optimize: Optimize | None = Field(default=None, exclude_if=lambda value: value is None)
 
     @model_validator(mode="after")
     def _checks(self) -> _Config:
@@ -233,7 +327,7 @@ Config.__doc__ = "A validated config: every section's leaves are the registry's 
 
 # Every leaf of the schema a sweep axis or `--set` may name, with its number of components.
 VECTOR_SIZES = {p.path: p.size for p in params.PARAMS}
-SET_ONLY_PATHS = ("name", "arm", "sweep")  # settable with --set, not sweepable
+SET_ONLY_PATHS = ("name", "arm", "sweep", "optimize")  # settable with --set, not sweepable
 SWEEP_GROUPS = ("sweep.grid.", "sweep.zip.")  # --set sweep.grid.damping.K=[0, 1] adds an axis
 SET_ONLY_PATHS += ("sweep.grid", "sweep.zip")  # --set sweep.zip={} replaces a whole group
 SAMPLE_KEYS = ("method", "n", "seed")  # --set sweep.sample.seed=8; sweep.sample.params.<path>
@@ -263,6 +357,21 @@ def _sample_path(path: str) -> list[str] | None:
         return ["params", rest.removeprefix("params.")]
     raise ConfigError(
         f"unknown path {path!r}; sweep.sample takes {', '.join(SAMPLE_KEYS)} and params.<path>"
+    )
+
+
+def _optimize_path(path: str) -> list[str] | None:
+    """'optimize.budget' -> ['budget']; 'optimize.variables.damping.K3' -> ['variables',
+    'damping.K3']; any path outside optimize -> None. ConfigError if unknown."""
+    if not path.startswith("optimize."):
+        return None
+    rest = path.removeprefix("optimize.")
+    if rest in OPTIMIZE_KEYS:
+        return [rest]
+    if rest.startswith("variables."):
+        return ["variables", rest.removeprefix("variables.")]
+    raise ConfigError(
+        f"unknown path {path!r}; optimize takes {', '.join(OPTIMIZE_KEYS)} and variables.<path>"
     )
 
 
@@ -319,6 +428,7 @@ def _is_union_tag(part: Any) -> bool:
         "[" in part
         or part in {"ArmSpec", "Linspace", "Logspace", "Range", "str"}
         or part in {"Uniform", "Normal", "TruncNorm", "LogNormal", "Choice"}
+        or part in {"Optimize"}
     )
 
 
@@ -379,7 +489,11 @@ def parse_override(text: str) -> tuple[str, Any]:
     try:
         if group is not None:
             split_path(path.removeprefix(group))
-        elif _sample_path(path) is None and path not in SET_ONLY_PATHS:
+        elif (
+            _sample_path(path) is None
+            and _optimize_path(path) is None
+            and path not in SET_ONLY_PATHS
+        ):
             split_path(path)
     except ConfigError as error:
         raise ConfigError(f"--set {text!r}: {error}") from None
@@ -398,6 +512,17 @@ def with_value(config: Config, raw: Mapping, path: str, value: Any, source: str)
         return raw
     if path in SET_ONLY_PATHS:
         raw[path] = value
+        return raw
+    keys = _optimize_path(path)
+    if keys is not None:
+        section = raw.setdefault("optimize", {})
+        if not isinstance(section, dict):
+            raise ConfigError(f"{source}: optimize: must be a mapping")
+        if keys[0] == "variables" and len(keys) == 2:
+            section = section.setdefault("variables", {})
+            if not isinstance(section, dict):
+                raise ConfigError(f"{source}: optimize.variables: must be a mapping")
+        section[keys[-1]] = value
         return raw
     keys = _sample_path(path)
     if keys is not None:
@@ -487,7 +612,7 @@ def apply(
 
 def _refuse_swept(config: Config, path: str, source: str) -> None:
     """A --set on a path the sweep also sets would be silently overridden: refuse it."""
-    if path in SET_ONLY_PATHS or shapes_sweep(path):
+    if path in SET_ONLY_PATHS or shapes_sweep(path) or path.startswith("optimize."):
         return
     base = split_path(path)[0]
     for group in ("grid", "zip"):
