@@ -38,6 +38,7 @@ PAPER_TABLE2 = pd.DataFrame(
 METRICS = tuple(
     "impulse_ratio_paper" if m == "impulse_ratio" else m for m in TABLE2_COLUMNS.values()
 )
+_PAPER = PAPER_TABLE2[list(METRICS)].to_numpy()
 # Swept columns that choose the Table 2 row rather than the variant.
 _ROW_COLUMNS = {"damping_K", "damping_K1", "damping_K2", "damping_K3"}
 _ROW_COLUMNS |= {"simulation_sampling_time", "damping_C", "damping_C1", "damping_C2", "damping_C3"}
@@ -49,9 +50,8 @@ def table2_distance(values: np.ndarray) -> float:
     values : (4, 5) array, rows K = 0, 0.1, 0.9, 1.9, columns METRICS. NaN where a value is
     NaN; inf where one is 0.
     """
-    paper = PAPER_TABLE2[list(METRICS)].to_numpy()
     with np.errstate(divide="ignore", invalid="ignore"):
-        return float(np.mean(np.abs(np.log10(np.asarray(values, dtype=float) / paper))))
+        return float(np.mean(np.abs(np.log10(np.asarray(values, dtype=float) / _PAPER))))
 
 
 def rank_variants(results: Results) -> pd.DataFrame:

@@ -40,9 +40,11 @@ class Results:
 
     @property
     def swept_columns(self) -> list[str]:
-        """The cases.parquet columns of the swept axes, in sweep order."""
+        """The cases.parquet columns of the swept axes, in sweep order (then a search's
+        variables, for results of `optimize`)."""
         sweep = self.config.get("sweep") or {}
         paths = [*(sweep.get("grid") or {}), *(sweep.get("zip") or {})]
+        paths += list((self.config.get("optimize") or {}).get("variables") or {})
         return [label_column(p) for p in paths if label_column(p) in self.cases.columns]
 
 
