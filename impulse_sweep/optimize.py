@@ -744,16 +744,22 @@ def _run_de(problem: Problem, search: Search) -> None:
         )  # fmt: skip
 
 
-def _run_nsga2(problem: Problem, search: Search) -> None:
+def _require_pymoo() -> None:
     try:
-        from pymoo.algorithms.moo.nsga2 import NSGA2
-        from pymoo.core.problem import Problem as PymooProblem
-        from pymoo.core.repair import Repair
-        from pymoo.optimize import minimize
+        import pymoo.algorithms.moo.nsga2  # noqa: F401
     except ImportError:
         raise RunError(
-            "optimize.method nsga2 needs pymoo: pip install 'impulse-sweep[optimize]'"
+            "optimize.method nsga2 (two or more objectives) needs pymoo: "
+            "pip install 'impulse-sweep[optimize]'"
         ) from None
+
+
+def _run_nsga2(problem: Problem, search: Search) -> None:
+    _require_pymoo()
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.problem import Problem as PymooProblem
+    from pymoo.core.repair import Repair
+    from pymoo.optimize import minimize
     choices = [j for j, v in enumerate(problem.variables) if v.is_choice]
 
     class Vectorized(PymooProblem):
@@ -922,6 +928,8 @@ def optimize(
     the directory is busy or unwritable.
     """
     problem = Problem(space)
+    if problem.method is Method.nsga2:
+        _require_pymoo()  # before anything is written
     out_dir = Path(out_dir)
     digest = search_digest(problem)
     runner.prepare(out_dir, digest, overwrite)

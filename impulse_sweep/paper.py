@@ -50,8 +50,9 @@ def table2_distance(values: np.ndarray) -> float:
     values : (4, 5) array, rows K = 0, 0.1, 0.9, 1.9, columns METRICS. NaN where a value is
     NaN; inf where one is 0.
     """
+    values = np.ascontiguousarray(values, dtype=float)  # the sum's order: the same bits
     with np.errstate(divide="ignore", invalid="ignore"):
-        return float(np.mean(np.abs(np.log10(np.asarray(values, dtype=float) / _PAPER))))
+        return float(np.mean(np.abs(np.log10(values / _PAPER))))
 
 
 def rank_variants(results: Results) -> pd.DataFrame:
