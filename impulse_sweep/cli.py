@@ -8,21 +8,27 @@ option ("--where 'x=1': ...").
 
 from __future__ import annotations
 
+import _thread
+import contextlib
 import functools
+import inspect
 import json
 import math
 import shlex
 import sys
+import threading
 import time
 import typing
+import warnings
 from pathlib import Path
 from typing import Annotated
 
+import pandas as pd
 import typer
 
 from .api import load_space
 from .cases import MAX_CASES
-from .errors import ConfigError, InputError, OutputError, RunError
+from .errors import ConfigError, InputError, OutputError, RunError, UnusualValueWarning
 from .runner import Backend
 
 app = typer.Typer(
@@ -42,12 +48,13 @@ SetOption = Annotated[
     ),
 ]
 MaxCases = Annotated[int, typer.Option(help="Refuse sweeps larger than this.", min=1)]
+DebugOption = Annotated[
+    bool, typer.Option("--debug", help="Show Python tracebacks on errors (here or before it).")
+]
 
 
 @app.callback()
-def main(
-    debug: Annotated[bool, typer.Option(help="Show Python tracebacks on errors.")] = False,
-) -> None:
+def main(debug: DebugOption = False) -> None:
     _state["debug"] = debug
 
 
@@ -72,14 +79,26 @@ def _message(error: Exception, command) -> str:
 
 
 def handles_errors(command):
-    """Turn library errors into a message and exit code 2 (a traceback only with --debug)."""
+    """Turn library errors into a message and exit code 2 (a traceback only with --debug), and
+    show each field's UnusualValueWarning once on stderr, as it comes."""
 
     @functools.wraps(command)
-    def wrapper(*args, **kwargs):
+    def wrapper(*args, debug: bool = False, **kwargs):
+        shown: set[str] = set()
+
+        def show(message, category, *_args, **_kwargs) -> None:
+            key = getattr(message, "path", "") or str(message)
+            if key not in shown:
+                shown.add(key)
+                typer.echo(f"warning: {message}", err=True)
+
         try:
-            return command(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.simplefilter("always", UnusualValueWarning)
+                warnings.showwarning = show
+                return command(*args, **kwargs)
         except (InputError, RunError, OutputError) as error:
-            if _state["debug"]:
+            if _state["debug"] or debug:
                 raise
             typer.echo(f"error: {_message(error, command)}", err=True)
             raise typer.Exit(code=2) from None
@@ -88,10 +107,20 @@ def handles_errors(command):
 
 
 def command(example: str):
-    """Register a command: its errors handled, one example at the end of its --help."""
+    """Register a command: its errors handled, --debug accepted after it too, one example at
+    the end of its --help."""
 
     def register(function):
-        return app.command(epilog=f"Example: {example}")(handles_errors(function))
+        wrapper = handles_errors(function)
+        signature = inspect.signature(function, eval_str=True)
+        debug = inspect.Parameter(
+            "debug", inspect.Parameter.KEYWORD_ONLY, default=False, annotation=DebugOption
+        )
+        wrapper.__signature__ = signature.replace(parameters=[*signature.parameters.values(),
+                                                              debug])  # fmt: skip
+        hints = typing.get_type_hints(function, include_extras=True)
+        wrapper.__annotations__ = {**hints, "debug": DebugOption}
+        return app.command(epilog=f"Example: {example}")(wrapper)
 
     return register
 
@@ -126,7 +155,11 @@ def run(
         bool, typer.Option(help="Print the case count and the first cases; write nothing.")
     ] = False,
     overwrite: Annotated[
-        bool, typer.Option(help="Replace results of another config in --out.")
+        bool,
+        typer.Option(
+            help="Replace the results in --out (of this or another config), with the figures "
+            "and tables made from them."
+        ),
     ] = False,
     set_: SetOption = None,
     max_cases: MaxCases = MAX_CASES,
@@ -144,37 +177,98 @@ def run(
         typer.echo(space.table(0, 10)[["case_id", *space.swept_columns]].to_string(index=False))
         return
     command = shlex.join(["impulse-sweep", *sys.argv[1:]])
-    with _progress(quiet) as progress:
+    todo = overwrite or runner.is_complete(out, runner.config_hash(space), space.n_cases) is None
+    if not quiet and todo and not runner.engine_compiled():
+        typer.echo("compiling the engine (first run on this machine only) ...", err=True)
+    reporter = _progress(quiet)
+    with reporter as progress, _interrupts_not_lost():
         try:
             summary = runner.run(
                 space, out, jobs=jobs, backend=backend, scheduler=scheduler,
                 chunk_size=chunk_size, overwrite=overwrite, progress=progress, command=command,
             )  # fmt: skip
         except KeyboardInterrupt:
-            typer.echo(
-                f"\ninterrupted; finished chunks are kept. Resume with:\n  {command}", err=True
-            )
+            reporter.stop()  # no log line after this message
+            typer.echo(f"\ninterrupted: {_saved(out, space.n_cases)}. Resume with:\n  {command}",
+                       err=True)  # fmt: skip
             raise typer.Exit(code=130) from None
     if not quiet:
+        if summary.removed:
+            shown = ", ".join(summary.removed)
+            typer.echo(f"removed what was made from the old results: {shown}", err=True)
         counts = ", ".join(f"{v} {k}" for k, v in summary.counts.items())
         resumed = summary.n_cases - summary.computed
         note = f" ({resumed} resumed)" if resumed else ""
+        done = "; already complete, nothing written" if summary.untouched else ""
         typer.echo(
-            f"{summary.out_dir / 'cases.parquet'}: {summary.n_cases} cases{note}: {counts}",
+            f"{summary.out_dir / 'cases.parquet'}: {summary.n_cases} cases{note}: {counts}{done}",
             err=True,
         )
     if summary.errored:
         raise typer.Exit(code=1)
 
 
+def _saved(out: Path, total: int) -> str:
+    """'2,500 of 10,000 cases are saved in results/x/parts/': what a rerun will not redo."""
+    from .runner import PARTS_DIR, finished_cases
+
+    try:
+        saved = len(finished_cases(out))
+    except Exception:  # an unreadable part: the rerun will say so
+        return f"the finished chunks are kept in {out / PARTS_DIR}/"
+    return f"{saved:,} of {total:,} cases are saved in {out / PARTS_DIR}/"
+
+
+def _duration(seconds: float) -> str:
+    """'45 s', '3 min 20 s', '2 h 5 min'."""
+    seconds = max(0, round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    if seconds < 3600:
+        return f"{seconds // 60} min {seconds % 60} s"
+    return f"{seconds // 3600} h {seconds % 3600 // 60} min"
+
+
+@contextlib.contextmanager
+def _interrupts_not_lost():
+    """Ctrl-C that lands in a weakref callback or __del__ (the pool's clean-up) is swallowed
+    there with an "Exception ignored" traceback; deliver it to the main thread instead."""
+    default = sys.unraisablehook
+
+    def hook(unraisable):
+        if issubclass(unraisable.exc_type, KeyboardInterrupt):
+            # From another thread, a moment later: raised in the main thread's own code, not
+            # back inside this hook (interrupt_main acts at once when called from there).
+            threading.Timer(0.05, _thread.interrupt_main).start()
+        else:
+            default(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = default
+
+
 class _progress:
-    """A live bar on a terminal, plain log lines otherwise, nothing with --quiet."""
+    """A live bar on a terminal, plain log lines otherwise, nothing with --quiet.
+
+    Both show the cases done, the rate (of the cases computed by this run) and the time left;
+    a log line comes at least every EVERY seconds (a thread repeats the last state while a
+    chunk or the compiler is busy) and at the end.
+    """
+
+    EVERY = 2.0
 
     def __init__(self, quiet: bool):
         self.quiet = quiet
         self.bar = None
+        self.state: tuple[int, int] | None = None
+        self.first: tuple[int, float] | None = None  # (done, time) of the first report
         self.last = 0.0
-        self.start = time.monotonic()
+        self.lock = threading.Lock()
+        self.done = threading.Event()
+        self.thread: threading.Thread | None = None
 
     def __enter__(self):
         if self.quiet:
@@ -186,29 +280,70 @@ class _progress:
                 Progress,
                 TaskProgressColumn,
                 TextColumn,
+                TimeElapsedColumn,
                 TimeRemainingColumn,
             )  # fmt: skip
 
             self.bar = Progress(
                 TextColumn("cases"), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(),
-                TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), transient=True,
+                TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
+                TimeRemainingColumn(), transient=True,
             )  # fmt: skip
             self.bar.__enter__()
             self.task = self.bar.add_task("run", total=None, rate="")
+        else:
+            self.thread = threading.Thread(target=self._beat, daemon=True)
+            self.thread.start()
         return self.update
 
+    def _rate(self, done: int, total: int) -> tuple[str, str]:
+        """('1,234 cases/s', 'ETA 6 s') from the cases computed since the first report."""
+        if self.first is None:
+            return "", "ETA unknown"
+        computed, elapsed = done - self.first[0], time.monotonic() - self.first[1]
+        if computed <= 0 or elapsed <= 0:
+            return "", "ETA unknown"
+        rate = computed / elapsed
+        return f"{rate:,.0f} cases/s", f"ETA {_duration((total - done) / rate)}"
+
+    def line(self, done: int, total: int) -> str:
+        rate, eta = self._rate(done, total)
+        elapsed = _duration(time.monotonic() - self.first[1]) if self.first else "0 s"
+        parts = [f"[run] {done:,}/{total:,} cases ({100 * done / max(total, 1):.0f}%)"]
+        parts += [p for p in (rate, eta if done < total else "") if p]
+        return ", ".join(parts) + f", {elapsed} elapsed"
+
     def update(self, done: int, total: int) -> None:
-        elapsed = max(time.monotonic() - self.start, 1e-9)
-        rate = f"{done / elapsed:,.0f} cases/s"
-        if self.bar is not None:
-            self.bar.update(self.task, completed=done, total=total, rate=rate)
-        elif done == total or time.monotonic() - self.last > 2.0:
-            self.last = time.monotonic()
-            typer.echo(
-                f"[run] {done}/{total} cases ({100 * done / max(total, 1):.0f}%), {rate}", err=True
-            )
+        with self.lock:
+            now = time.monotonic()
+            if self.first is None:
+                self.first = (done, now)
+            self.state = (done, total)
+            if self.bar is not None:
+                self.bar.update(self.task, completed=done, total=total,
+                                rate=self._rate(done, total)[0])  # fmt: skip
+            elif done == total or now - self.last >= self.EVERY or self.last == 0.0:
+                self._print(done, total, now)
+
+    def _print(self, done: int, total: int, now: float) -> None:
+        self.last = now
+        typer.echo(self.line(done, total), err=True)
+
+    def _beat(self) -> None:
+        """Repeat the state while nothing is reported: a long chunk, compiling, workers."""
+        while not self.done.wait(0.25):
+            with self.lock:
+                now = time.monotonic()
+                if self.state is not None and now - self.last >= self.EVERY:
+                    self._print(*self.state, now)
+
+    def stop(self) -> None:
+        self.done.set()
+        if self.thread is not None:
+            self.thread.join()
 
     def __exit__(self, *exc):
+        self.stop()
         if self.bar is not None:
             self.bar.__exit__(*exc)
         return False
@@ -220,36 +355,63 @@ def simulate(
     case: Annotated[int, typer.Option(help="Case number of the sweep [default: 0].")] = 0,
     set_: SetOption = None,
     out: Annotated[
-        Path | None, typer.Option(help="Write the trajectory to this Parquet file.")
+        Path | None,
+        typer.Option(
+            help="Write the trajectory here: .parquet (with the case's parameters and each "
+            "column's unit in its metadata) or .csv."
+        ),
     ] = None,
     json_: Annotated[
         bool, typer.Option("--json", help="Print the metrics as one JSON object.")
     ] = False,
 ) -> None:
-    """Run one case and print its metrics (and write its trajectory with --out)."""
-    from .api import load_case
-    from .runner import write_parquet
+    """Run one case and print its metrics with their units (and write its trajectory with
+    --out; `impulse-sweep plot FILE` draws it)."""
+    from . import params
+    from .api import case_info, load_case
+    from .outputs import CASE_KEY, Kind, output_format, save_frame
+    from .runner import engine_compiled
     from .simulate import simulate_case
 
-    result = simulate_case(load_case(config, case, set_ or []))
     if out is not None:
-        try:
-            write_parquet(result.trajectory, out)
-        except OSError as error:
-            raise RunError(f"--out {out}: cannot write ({error})") from None
+        output_format(out, Kind.data)  # a bad extension before anything runs
+    space = load_case(config, case, set_ or [])
+    if not engine_compiled("simulate"):
+        typer.echo("compiling the engine (first run on this machine only) ...", err=True)
+    result = simulate_case(space)
+    if out is not None:
+        info = case_info(config, case, set_ or [], space)
+        save_frame(result.trajectory, out, {CASE_KEY: info.metadata(config)})
     if json_:
         metrics = {k: v if math.isfinite(v) else None for k, v in result.metrics.items()}
         typer.echo(json.dumps({"case_id": case, "status": result.status, **metrics}))  # NaN: null
+        if out is not None:
+            typer.echo(f"trajectory: {out}", err=True)
         return
     typer.echo(f"case {case} of {config}: {result.status}")
+    width = max(map(len, result.metrics))
     for name, value in result.metrics.items():
-        typer.echo(f"  {name:<22} {value:.6g}")
+        unit = params.METRICS[name][0]
+        typer.echo(f"  {name:<{width}}  {value:.6g}" + (f" {unit}" if unit else ""))
+    if out is not None:
+        samples = len(result.trajectory)
+        typer.echo(f"trajectory: {out} ({samples} samples of {len(result.trajectory.columns)} "
+                   "columns; draw it with `impulse-sweep plot`)")  # fmt: skip
 
 
 # --- Reading results (impulse_sweep.results, impulse_sweep.figures) --------------------------
 ResultsDir = Annotated[
     Path,
     typer.Argument(help="A results directory of `impulse-sweep run` (or a cases .parquet)."),
+]
+StatOption = Annotated[
+    str | None,
+    typer.Option(
+        metavar="STAT",
+        help="Rank design points, not cases: each metric's statistic over a point's samples "
+        "(max = worst case, mean, min, pNN e.g. p95); a point with a diverged sample is "
+        "diverged.",
+    ),
 ]
 WhereOption = Annotated[
     list[str] | None,
@@ -265,9 +427,27 @@ XAxis = Annotated[str | None, typer.Option("--x", help="Column or config path; d
 YAxis = Annotated[
     str | None, typer.Option("--y", help="Column or config path; default the sampling time.")
 ]
+SubjectTo = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--subject-to",
+        metavar="EXPR",
+        help="A constraint COLUMN OP NUMBER, OP one of <=, <, >=, > (COLUMN a metric, column "
+        "or config path), e.g. 'correction_impulse <= 64'; repeatable, all must hold.",
+    ),
+]
+JsonFlag = Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")]
 
 
-@command("impulse-sweep contour results/paper --metric peak_err_x")
+def _split(values: list[str] | None) -> list[str]:
+    """Repeated and comma-separated option values as one list: ['a,b', 'c'] -> [a, b, c]."""
+    return [v.strip() for text in values or [] for v in text.split(",") if v.strip()]
+
+
+@command(
+    "impulse-sweep contour results/paper --metric peak_err_x "
+    "--bound 'correction_impulse <= 63.9'"
+)
 def contour(
     results_dir: ResultsDir,
     metric: Annotated[
@@ -277,47 +457,273 @@ def contour(
     y: YAxis = None,
     where: WhereOption = None,
     per_joint: Annotated[bool, typer.Option(help="One file per joint, not 3 panels.")] = False,
+    bound: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--bound",
+            metavar="EXPR",
+            help="An upper (or lower) bound COLUMN OP NUMBER, e.g. 'peak_err_x <= 0.13': "
+            "hatch where it is violated, draw its line and star the metric's least value "
+            "within every bound; repeatable.",
+        ),
+    ] = None,
     out: FigureOut = None,
+    stat: StatOption = None,
 ) -> None:
-    """Contours of a metric over K and sampling time (Figs. 13-15) into RESULTS_DIR/figures/."""
+    """Contours of a metric over K and sampling time (Figs. 13-15) into RESULTS_DIR/figures/.
+
+    --x and --y take any swept path (e.g. --x controller.position_gain); --bound draws the
+    paper's "upper bound error zone" and the constrained optimum.
+    """
     from .figures import contour_figures, save_figure
     from .results import load_results
 
-    figures = contour_figures(load_results(results_dir), metric=metric, x=x, y=y,
-                              where=where or [], per_joint=per_joint, out=out)  # fmt: skip
+    figures = contour_figures(load_results(results_dir).at_design_points(stat), metric=metric,
+                              x=x, y=y,
+                              where=where or [], per_joint=per_joint, out=out,
+                              bounds=bound or [])  # fmt: skip
     for path, figure in figures.items():
         typer.echo(save_figure(figure, path))
 
 
-@command("impulse-sweep table results/paper --format md")
+@command(
+    "impulse-sweep best results/paper --minimize peak_err_x "
+    "--subject-to 'correction_impulse <= 63.9' --by simulation.sampling_time"
+)
+def best(
+    results_dir: ResultsDir,
+    minimize: Annotated[
+        str | None, typer.Option(metavar="METRIC", help="The numeric column to minimize.")
+    ] = None,
+    maximize: Annotated[
+        str | None, typer.Option(metavar="METRIC", help="The numeric column to maximize.")
+    ] = None,
+    subject_to: SubjectTo = None,
+    where: WhereOption = None,
+    by: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="COLS",
+            help="The best case of each group of these columns (comma-separated or repeated).",
+        ),
+    ] = None,
+    json_: JsonFlag = False,
+    stat: StatOption = None,
+) -> None:
+    """The best ok case: least (or greatest) METRIC among those meeting every --subject-to.
+
+    Ties go to the lowest case_id. When no ok case meets the constraints, the least-infeasible
+    one (smallest sum of violations relative to their bounds) is shown, labelled INFEASIBLE,
+    and the exit code is 1. --json prints {"feasible", "case_id", "objective", "params",
+    "metrics", ...} (a list of them with --by).
+    """
+    from .results import best_cases, choice_record, choice_text, design_columns, load_results
+
+    if (minimize is None) == (maximize is None):
+        raise InputError("--minimize or --maximize: give exactly one objective")
+    results = load_results(results_dir).at_design_points(stat)
+    choices = best_cases(results, minimize=minimize, maximize=maximize,
+                         subject_to=subject_to or [], where=where or [],
+                         by=_split(by))  # fmt: skip
+    params = design_columns(results)
+    if json_:
+        records = [choice_record(c, params) for c in choices]
+        typer.echo(json.dumps(records if by else records[0], indent=2))
+    else:
+        typer.echo("\n".join(choice_text(c, params) for c in choices))
+    if not all(c.feasible for c in choices):
+        raise typer.Exit(code=1)
+
+
+@command(
+    "impulse-sweep pareto results/paper --minimize peak_err_x --minimize correction_impulse "
+    "--plot front.png"
+)
+def pareto(
+    results_dir: ResultsDir,
+    minimize: Annotated[
+        list[str] | None,
+        typer.Option(metavar="METRIC", help="An objective to minimize; repeatable."),
+    ] = None,
+    maximize: Annotated[
+        list[str] | None,
+        typer.Option(metavar="METRIC", help="An objective to maximize; repeatable."),
+    ] = None,
+    subject_to: SubjectTo = None,
+    where: WhereOption = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Write the front's cases, every column, to .csv or .parquet."),
+    ] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(help="Draw the first two objectives, front highlighted: .png, .svg, .pdf."),
+    ] = None,
+    stat: StatOption = None,
+    by: Annotated[
+        list[str] | None,
+        typer.Option(metavar="COLS", help="One front per group of these columns (e.g. "
+                     "controller.law), all drawn on one --plot."),
+    ] = None,
+) -> None:
+    """The exact Pareto front of the ok cases over two or more objectives.
+
+    A case is on the front when no other ok case (meeting every --subject-to) is as good in
+    every objective and better in one; equal cases all stay. Objectives: the --minimize ones
+    in order, then the --maximize ones; the front is sorted by the first. Exit code 1 when no
+    ok case meets the constraints.
+    """
+    from .figures import (
+        check_figure_path,
+        check_table_path,
+        format_table,
+        front_figure,
+        front_table,
+        fronts_figure,
+        save_figure,
+        save_table,
+    )
+    from .results import load_results, pareto_cases, pareto_fronts_by
+
+    if len(minimize or []) + len(maximize or []) < 2:
+        raise InputError("--minimize, --maximize: a front needs two or more objectives")
+    check_table_path(out)
+    check_figure_path(plot, "plot")
+    results = load_results(results_dir).at_design_points(stat)
+    groups = [c.strip() for text in by or [] for c in text.split(",") if c.strip()]
+    if groups:
+        fronts = pareto_fronts_by(results, groups, minimize=minimize or [],
+                                  maximize=maximize or [], subject_to=subject_to or [],
+                                  where=where or [])  # fmt: skip
+        rows = [front_table(results, f).assign(**dict(zip(groups, key, strict=True)))
+                for key, f in fronts.items() if f.feasible]  # fmt: skip
+        if not rows:
+            typer.echo("INFEASIBLE: no group has a case meeting the constraints", err=True)
+            raise typer.Exit(code=1)
+        if out is not None:
+            front_rows = pd.concat([f.front for f in fronts.values()], ignore_index=True)
+            typer.echo(f"{save_table(front_rows, out)}: {len(front_rows)} case(s)", err=True)
+        if plot is not None:
+            path, figure = fronts_figure(results, fronts, groups, plot)
+            typer.echo(f"{save_figure(figure, path)}", err=True)
+        if out is None:
+            table = pd.concat(rows, ignore_index=True)
+            typer.echo(format_table(table[[*groups, *table.columns[:-len(groups)]]], "md"),
+                       nl=False)  # fmt: skip
+        return
+    front = pareto_cases(results, minimize=minimize or [], maximize=maximize or [],
+                         subject_to=subject_to or [], where=where or [])  # fmt: skip
+    if not front.feasible:
+        met = " and ".join(str(c) for c in front.constraints)
+        typer.echo(
+            f"INFEASIBLE: none of the {len(front.candidates)} ok case(s) meets {met}; "
+            "no front",
+            err=True,
+        )
+        raise typer.Exit(code=1)
+    if out is not None:
+        typer.echo(f"{save_table(front.front, out)}: {len(front.front)} case(s)", err=True)
+    if plot is not None:
+        path, figure = front_figure(results, front, plot)
+        typer.echo(f"{save_figure(figure, path)}", err=True)
+    if out is None:
+        typer.echo(
+            f"{len(front.front)} of {len(front.candidates)} ok case(s) on the front of "
+            + ", ".join(str(o) for o in front.objectives),
+            err=True,
+        )
+        typer.echo(format_table(front_table(results, front), "md"), nl=False)
+
+
+@command("impulse-sweep table results/paper --sort peak_err_x --top 5 --out best.csv")
 def table(
     results_dir: ResultsDir,
     where: WhereOption = None,
     all_: Annotated[bool, typer.Option("--all", help="Every case (or --where match).")] = False,
-    format_: Annotated[str, typer.Option("--format", help="md, csv or latex.")] = "md",
-    out: Annotated[Path | None, typer.Option(help="Also write the table here.")] = None,
+    sort: Annotated[
+        str | None,
+        typer.Option(metavar="COL", help="Sort every case (or --where match) by this column, "
+                     "metric or config path, ascending (NaN last)."),
+    ] = None,
+    desc: Annotated[bool, typer.Option("--desc", help="Sort descending.")] = False,
+    top: Annotated[
+        int | None, typer.Option(min=1, help="Only the first N rows (of every case, sorted).")
+    ] = None,
+    columns: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--columns", metavar="COL,...",
+            help="These columns (metrics, config paths) instead of Table 2's; comma-separated "
+            "or repeated.",
+        ),
+    ] = None,
+    format_: Annotated[
+        str | None,
+        typer.Option("--format", help="md, csv or latex (tex) [default: by --out, else md]."),
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Also write the table here: .md, .csv or .tex.")
+    ] = None,
+    by: Annotated[
+        list[str] | None,
+        typer.Option(metavar="PATH,...", help="Statistics per group of these columns or config "
+                     "paths [default with --stat: the sweep's axes, one row per design point]."),
+    ] = None,
+    stat: Annotated[
+        str | None,
+        typer.Option(metavar="STAT,...", help="Statistics over each group's ok cases: mean, "
+                     "std, min, max, pNN (percentile, e.g. p05, p50, p95), comma-separated."),
+    ] = None,
+    metric: Annotated[
+        list[str] | None,
+        typer.Option(metavar="M,...", help="The metrics of --by/--stat [default: peak errors "
+                     "and correction impulse]."),
+    ] = None,
 ) -> None:
-    """The paper's Table 2: peak errors, correction impulse and its ratio to the total."""
-    from .figures import format_table, save_text, table2, table_format
+    """The paper's Table 2 (peak errors, correction impulse and its ratio to the total), any
+    columns of any cases sorted, or statistics per design point (--by, --stat)."""
+    from .figures import format_table, save_text, table2
+    from .figures.tables import table_formats
     from .results import load_results
+    from .results.select import aggregate, select
 
-    fmt = table_format(format_)  # a bad format before reading anything
-    table = table2(load_results(results_dir), where=where or [], all_rows=all_)
-    text = format_table(table.frame, fmt)
+    shown, _ = table_formats(format_, out)  # bad formats before reading anything
+    names = [c.strip() for text in columns or [] for c in text.split(",") if c.strip()]
+    results = load_results(results_dir)
+    if by or stat:
+        groups = [c.strip() for text in by or [] for c in text.split(",") if c.strip()]
+        metrics = [c.strip() for text in metric or [] for c in text.split(",") if c.strip()]
+        cases, _ = select(results.cases, where or [])
+        frame = aggregate(cases, groups or results.swept_columns,
+                          metrics or ["peak_err_x", "peak_err_y", "peak_err_phi",
+                                      "correction_impulse"], stat or "mean")  # fmt: skip
+        notes = []
+    else:
+        table = table2(results, where=where or [], all_rows=all_, sort=sort,
+                       descending=desc, top=top, columns=names)  # fmt: skip
+        frame, notes = table.frame, table.notes
+    text = format_table(frame, shown)
     if out is not None:
-        save_text(text, out)
-    for note in table.notes:
+        save_text(text, out)  # in its extension's format: table_formats refuses another
+    for note in notes:
         typer.echo(f"note: {note}", err=True)
     typer.echo(text, nl=False)
 
 
 @command("impulse-sweep plot configs/paper.yaml --what x --compare payload.force=0")
 def plot(
-    source: Annotated[Path, typer.Argument(help="A config, or a trajectory of simulate --out.")],
+    source: Annotated[
+        Path, typer.Argument(help="A config, or a trajectory of simulate --out (.parquet, .csv).")
+    ],
     case: Annotated[int | None, typer.Option(help="Case of the sweep (default: 0).")] = None,
     set_: SetOption = None,
     what: Annotated[
-        str, typer.Option(help="joint3, x, y, phi, error, error_x, error_y or error_phi.")
+        str,
+        typer.Option(
+            help="joint1..3 (angles), rate1..3, x, y, phi, error_x, error_y, error_phi, "
+            "tau_ff1..3 (feedforward torques), impulse1..3 (correction impulses); three panels: "
+            "error, joints, rates, tau_ff, impulse; or a trajectory column (q2, qd_des1, ...)."
+        ),
     ] = "x",
     compare: Annotated[
         list[str] | None,
@@ -325,7 +731,8 @@ def plot(
     ] = None,
     out: FigureOut = None,
 ) -> None:
-    """Trajectory of one case against time, with overlays (Figs. 2-12)."""
+    """Trajectory of one case against time, with overlays (Figs. 2-12); legends and the title
+    give the values with their units."""
     from .figures import save_figure, trajectory_figure
 
     path, figure = trajectory_figure(source, what=what, case=case, sets=set_ or [],
@@ -339,7 +746,19 @@ def compare(
     top: Annotated[int, typer.Option(min=1, help="How many variants to print.")] = 10,
     format_: Annotated[str, typer.Option("--format", help="md, csv or latex.")] = "md",
 ) -> None:
-    """Rank a sweep's variants by their distance to the paper's Table 2 (closest first)."""
+    """Rank a sweep's variants by their distance to the paper's Table 2 (closest first).
+
+    A variant is one combination of the swept values other than K and the sampling time
+    (payload known, impulse mode, rotor inertia, ...); it needs the paper's four cases
+    (K = 0, 0.1, 0.9, 1.9 at Ts = 0.005 s), all ok.
+
+    distance: the mean over Table 2's 20 numbers (5 columns x 4 cases) of |log10(ours /
+    paper)|, whatever the unit: 0 is a perfect match, 0.3 a factor of 2 on average, 1 a
+    factor of 10.
+
+    trend: how many of the 5 columns fall from K = 0 to K = 1.9, as all 5 do in the paper
+    (5 = the paper's trend, 0 = every column rises). cases: the case ids of the four rows.
+    """
     from .figures import format_table, table_format
     from .paper import rank_variants
     from .results import load_results
@@ -470,6 +889,16 @@ def optimize(
         if not json_:
             typer.echo("error: no candidate is feasible", err=True)
         raise typer.Exit(code=1)
+
+
+@command("impulse-sweep summary results/paper")
+def summary(results_dir: ResultsDir) -> None:
+    """What a results directory holds: the config and its hash, the cases by status, each
+    swept column's values, each metric's min / median / max with its case, and the files."""
+    from .results import load_results
+    from .results.summary import summarize, summary_text
+
+    typer.echo(summary_text(summarize(load_results(results_dir))), nl=False)
 
 
 if __name__ == "__main__":

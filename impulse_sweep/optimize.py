@@ -64,7 +64,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from . import config as cfg
-from . import params, runner
+from . import outputs, params, runner
 from .cases import CaseSpace, check_table, flatten, label_column, pack, plain_value, resolve
 from .core import layout
 from .errors import ConfigError, RunError
@@ -638,7 +638,7 @@ class Search:
             cases = frames[0]
         parts = self.out_dir / runner.PARTS_DIR
         path = parts / f"{PART_PREFIX}{self.generation:06d}.parquet"
-        table = pa.Table.from_pandas(cases, preserve_index=False)
+        table = outputs.arrow_table(cases)  # as runner.write_parquet writes a chunk
         try:
             parts.mkdir(exist_ok=True)
             runner._atomic_write(path, lambda tmp: pq.write_table(table, tmp))

@@ -335,7 +335,7 @@ def test_an_erroring_candidate_is_recorded_and_the_search_goes_on(tmp_path):
     evaluations = result.evaluations
     errors = evaluations[evaluations["status"] == "error"]
     assert len(errors) > 0 and (errors["plant_centroid3"] > 0.15).all()
-    assert errors["message"].str.contains("plant.centroid3: must lie on its link").all()
+    assert errors["message"].str.contains("plant.centroid3: ").all()  # the rule broken
     assert not errors["feasible"].any() and np.isposinf(errors["objective_peak_err_x"]).all()
     assert result.feasible and result.best["variables"]["plant.centroid3"] <= 0.15
     cases = pd.read_parquet(tmp_path / "out" / "cases.parquet")

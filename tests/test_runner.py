@@ -174,10 +174,11 @@ def test_parquet_schema(mixed):
         "payload_force",
         "position_gain",
         *(f"{gain}{j}" for gain in ("kp", "kd", "ki", "omega", "zeta") for j in (1, 2, 3)),
+        *(f"plant_{leaf}{j}" for leaf in ("centroid", "mass", "inertia") for j in (1, 2, 3)),
         *METRICS,
         "wall_time_s",
     ]
-    strings = ["case_key", "law", "impulse_mode", "status", "message"]
+    strings = ["case_key", "law", "impulse_mode", "payload_model", "status", "message"]
     expected = {"case_id": "int64", "payload_known": "bool"}
     expected |= {c: "double" for c in floats} | {c: "string" for c in strings}
     types = {f.name: f.type for f in schema}
@@ -612,6 +613,8 @@ def test_ctrl_c_stops_cleanly_keeps_finished_chunks_and_prints_the_resume_comman
     kept = cases_in_parts(out)
     assert 300 <= kept < len(want)
     assert not (out / "cases.parquet").exists()
+    # It says how many cases are saved (not the last progress line's count).
+    assert f"interrupted: {kept:,} of {len(want):,} cases are saved in {out / 'parts'}/" in stderr
     match = re.search(r"Resume with:\s*\n\s*(impulse-sweep run .+)$", stderr, re.M)
     assert match, stderr
     command = shlex.split(match[1])

@@ -1,8 +1,10 @@
 """What every figure shares: an Agg canvas without pyplot, and writing files.
 
 pyplot is never imported, so nothing opens a window, no global figure state leaks and the
-user's backend is left alone. Writing is the one place that touches the disk: `save_figure`
-and `save_text` create the directory and turn an OSError into an OutputError.
+user's backend is left alone. Writing is the one place that touches the disk: `save_figure`,
+`save_text` and `save_table` create the directory and turn an OSError into an OutputError; an
+unknown file extension is refused before anything is computed (`check_figure_path`,
+`check_table_path`).
 """
 
 from __future__ import annotations
@@ -16,8 +18,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..errors import OutputError
+from ..outputs import EXTENSIONS, Kind, output_format
 
-FIGURE_FORMATS = (".png", ".svg", ".pdf")
+FIGURE_FORMATS = tuple(EXTENSIONS[Kind.figure])  # .png, .svg, .pdf
 DPI = 150
 
 
@@ -30,11 +33,14 @@ def new_figure(figsize: tuple[float, float] = (6.4, 4.8)) -> Figure:
 
 def check_figure_path(path: Path | None, what: str = "out") -> None:
     """OutputError unless `path` (None: no path given) ends in .png, .svg or .pdf."""
-    if path is not None and Path(path).suffix.lower() not in FIGURE_FORMATS:
-        raise OutputError(
-            f"{what} {path}: unsupported figure format {Path(path).suffix or '(none)'!r}; "
-            f"use one of {', '.join(FIGURE_FORMATS)}"
-        )
+    if path is not None:
+        output_format(path, Kind.figure, what)
+
+
+def check_table_path(path: Path | None, what: str = "out") -> None:
+    """OutputError unless `path` (None: no path given) is a data file: .parquet or .csv."""
+    if path is not None:
+        output_format(path, Kind.data, what)
 
 
 @contextlib.contextmanager
@@ -63,24 +69,12 @@ def save_text(text: str, path: str | Path) -> Path:
     return path
 
 
-TABLE_FORMATS = (".csv", ".parquet")
-
-
-def check_table_path(path: Path | None, what: str = "out") -> None:
-    """OutputError unless `path` (None: no path given) ends in .csv or .parquet."""
-    if path is not None and Path(path).suffix.lower() not in TABLE_FORMATS:
-        raise OutputError(
-            f"{what} {path}: unsupported table format {Path(path).suffix or '(none)'!r}; "
-            f"use one of {', '.join(TABLE_FORMATS)}"
-        )
-
-
 def save_table(frame: pd.DataFrame, path: str | Path) -> Path:
-    """Write a data frame as .csv or .parquet by suffix, creating the directory."""
+    """Write a data table as CSV (full precision) or Parquet by suffix, creating the directory."""
     path = Path(path)
     check_table_path(path, "table")
     with _writing(path):
-        if path.suffix.lower() == ".csv":
+        if output_format(path, Kind.data) == "csv":
             frame.to_csv(path, index=False)
         else:
             frame.to_parquet(path, index=False)
