@@ -21,11 +21,11 @@ optimize:
     controller.rotor_inertia1: [0.25, 4.0]     # 0.25 to 4 times the link inertias (kg m^2)
     controller.rotor_inertia2: [0.15, 2.4]
     controller.rotor_inertia3: [0.025, 0.4]
-    controller.position_gain: [0.0, 150.0]     # lambda (1/s)
+    controller.position_gain: [0.0, 300.0]     # lambda (1/s); lambda Ts > 2 diverges
     disturbance.force2: [-40.0, 0.0]           # the step's downward tip force (N)
     controller.impulse_mode: {choice: [instant, hold]}
     payload.known: {choice: [false, true]}
   minimize: table2_distance
   method: de
-  budget: 42000                                # 100 generations of 105 candidates x 4 cases
+  budget: 105000                               # 250 generations of 105 candidates x 4 cases
   seed: 0
