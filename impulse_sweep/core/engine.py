@@ -179,8 +179,12 @@ def simulate_lanes(b, w, metrics, status, trajectory):
             _record_state(trajectory[step], step * ts[0], b.plant, w.desired[0], S)
         if step == n_samples:
             break
+        d = w.desired[0]
+        trig = link_trig(d[DESIRED_Q], d[DESIRED_Q + 1], d[DESIRED_Q + 2])
         for i in range(n):
             d = w.desired[i]
+            if i > 0 and not same_path:  # the same desired angles give the same bits
+                trig = link_trig(d[DESIRED_Q], d[DESIRED_Q + 1], d[DESIRED_Q + 2])
             ff1, ff2, ff3 = feedforward(w.model_k[i], b.loads, i, d)
             if b.law[LAW, i] == LAW_IMPULSE:
                 j1, j2, j3 = impulse_law(b.law, i, d, S)
@@ -188,7 +192,7 @@ def simulate_lanes(b, w, metrics, status, trajectory):
             else:
                 j1, j2, j3 = _torque_law(b, w, i, d, ff1, ff2, ff3, ts[i])
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
-            _add_momentum(metrics[i], w.plant_k[i], d)
+            _add_momentum(metrics[i], w.plant_k[i], d, trig)
             if record and i == 0:
                 row = trajectory[step]
                 row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
@@ -248,14 +252,15 @@ def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
 
 
 @jit_inline
-def _add_momentum(m, k, d):
+def _add_momentum(m, k, d, trig):
     """Sum |M_plant(q_d) qd_d| over the joints at a sampling instant (`desired_momentum`).
 
     The generalized momentum of the desired motion in the plant: M qd = L^T D(a) ad with the
-    absolute rates ad = L qd (core.dynamics); k are the plant's constants of the lane.
+    absolute rates ad = L qd (core.dynamics); k are the plant's constants of the lane, trig
+    `link_trig` of the desired angles.
     """
-    q, qd = DESIRED_Q, DESIRED_QD
-    c1, s1, c2, s2, c3, s3 = link_trig(d[q], d[q + 1], d[q + 2])
+    qd = DESIRED_QD
+    c1, s1, c2, s2, c3, s3 = trig
     (d11, d12, d13, d22, d23, d33), _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
     ad1 = d[qd]
     ad2 = ad1 + d[qd + 1]
