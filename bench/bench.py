@@ -1,7 +1,7 @@
 """Benchmark of impulse-sweep (issue 5, section 1): the four groups of figures, on this machine.
 
     python bench/bench.py [--quick] [--repeat N] [--settle SECONDS] [--json FILE] [--jobs 2]
-                          [--baseline REV [--rounds 3]] [--pareto]
+                          [--baseline REV [--rounds 3]] [--pareto] [--optimize]
 
 1. ns per dynamics evaluation: `core.dynamics.joint_accelerations` (sin/cos of the link angles,
    M, h, g, tip-force load and the closed-form 3x3 solve) called from a jitted loop over 4,096
@@ -68,6 +68,11 @@
    their metrics NaN). `results.pareto_mask` on the (n, 2) array of two objectives (the one
    sort) and on three; `results.pareto_front` on the DataFrame (the ok rows, the front, sorted)
    and `results.best` with one constraint, each the best of 3 in this process.
+8. `optimize` against `run` of the same cases (`bench_optimize`, also alone with `--optimize`):
+   configs/paper-fit.yaml with a budget of 21,000 cases (50 generations of 105 candidates x 4
+   scenarios), then `runner.run` of exactly the cases it simulated (a CaseTable), both on one
+   thread in this process: CPU seconds, best of 3, and their ratio (issue 10's target: at most
+   1.3); the kernel's share; whether the metric bits agree; the wall time of each on all cores.
 
 Engine internals: groups 1-2 call the engine's internals directly, in their parameter-block
 form (79b36b8 on; accelerations_lanes on per-lane coefficients P, 477f2fe on): `cases.pack`
@@ -1227,8 +1232,97 @@ def snapshot_and_reexec(argv: list[str], baseline: str | None) -> None:
     os.execve(sys.executable, [sys.executable, str(Path(__file__).resolve()), *argv], env)
 
 
+OPTIMIZE_BUDGET = 21_000  # 50 generations of configs/paper-fit.yaml (105 candidates x 4 cases)
+
+
+def bench_optimize(budget: int = OPTIMIZE_BUDGET, repeats: int = 3) -> dict:
+    """Group 8: `optimize` against `run` of the very cases it simulated, on one thread.
+
+    configs/paper-fit.yaml with `budget` cases (de, 105 candidates x 4 scenarios a
+    generation, every generation written to parts/ and merged at the end), against
+    `runner.run(CaseTable, jobs=1)` of the same cases (the candidates' variables and the
+    scenarios' K, given per row): the same kernel work through the sweep's own path, chunks,
+    parts and merge included. CPU seconds of this process, best of `repeats` (one thread; its
+    CPU time is what the work costs, where the wall time of a shared machine is noise), and
+    the kernel's share of the search (`simulate_many` timed inside it). Also the wall time of
+    each with every core (optimize: threads per generation; run: worker processes).
+    """
+    import pandas as pd
+
+    from impulse_sweep import config as cfg
+    from impulse_sweep import optimize as search
+    from impulse_sweep import runner
+    from impulse_sweep.cases import CaseTable
+
+    config = ROOT / "configs" / "paper-fit.yaml"
+    space = load_space(config, [f"optimize.budget={budget}"])
+    work = Path(tempfile.mkdtemp(prefix="bench-optimize-"))
+    found = search.optimize(space, work / "search", jobs=1, overwrite=True)  # warm-up
+    cases = pd.read_parquet(work / "search" / "cases.parquet")
+    paths = [*space.config.optimize.variables, "damping.K"]
+    values = {p: cases[p.replace(".", "_")].tolist() for p in paths}
+    base = cfg.validate(
+        space.config.model_dump(mode="json", exclude={"optimize", "sweep"}), str(config)
+    )
+    kernel_s = [0.0]
+
+    def timed_kernel(blocks, metrics, status):
+        start = time.process_time()
+        simulate_many(blocks, metrics, status)
+        kernel_s[0] += time.process_time() - start
+
+    def cpu(fn) -> float:
+        start = time.process_time()
+        fn()
+        return time.process_time() - start
+
+    def as_run(jobs):
+        table = CaseTable(base, values, str(config))
+        table.check()
+        runner.run(table, work / "run", jobs=jobs, overwrite=True)
+
+    settle()
+    with Background() as bg:
+        run_s = min(cpu(lambda: as_run(1)) for _ in range(repeats))
+        optimize_s = min(
+            cpu(lambda: search.optimize(space, work / "search", jobs=1, overwrite=True))
+            for _ in range(repeats)
+        )
+        search.optimize(space, work / "search", jobs=1, overwrite=True, kernel=timed_kernel)
+        ran = pd.read_parquet(work / "run" / "cases.parquet")
+        same = all(np.array_equal(ran[m].to_numpy(), cases[m].to_numpy(), equal_nan=True)
+                   for m in L.METRIC_NAMES)  # fmt: skip
+        start = time.perf_counter()
+        as_run(None)
+        run_wall = time.perf_counter() - start
+        start = time.perf_counter()
+        search.optimize(space, work / "search", overwrite=True)
+        optimize_wall = time.perf_counter() - start
+    shutil.rmtree(work, ignore_errors=True)
+    return {
+        "budget": budget, "cases": len(cases), "generations": found.generations,
+        "run_cpu_s": run_s, "optimize_cpu_s": optimize_s, "ratio": optimize_s / run_s,
+        "kernel_cpu_s": kernel_s[0], "same_metrics": same, "run_wall_s": run_wall,
+        "optimize_wall_s": optimize_wall, "cores": os.cpu_count(), "background_cores": bg.cores,
+    }  # fmt: skip
+
+
+def print_optimize(o: dict) -> None:
+    title = (f"8. optimize against run of the same {o['cases']:,} cases "
+             f"(configs/paper-fit.yaml, {o['generations']} generations)")  # fmt: skip
+    print(table(title, [
+        ("run (CaseTable of the cases, -j 1), CPU", f"{o['run_cpu_s']:6.2f} s"),
+        ("optimize (-j 1), CPU", f"{o['optimize_cpu_s']:6.2f} s  "
+                                 f"(x{o['ratio']:.2f} of run; target <= 1.3)"),
+        ("  of it the kernel", f"{o['kernel_cpu_s']:6.2f} s"),
+        ("the same metric bits", str(o["same_metrics"])),
+        (f"wall, all {o['cores']} cores: run (processes) / optimize (threads)",
+         f"{o['run_wall_s']:6.2f} / {o['optimize_wall_s']:.2f} s"),
+    ], [o["background_cores"]]), flush=True)  # fmt: skip
+
+
 class _Done(Exception):
-    """Raised to skip the remaining groups (--pareto)."""
+    """Raised to skip the remaining groups (--pareto, --optimize)."""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -1252,6 +1346,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # see Worker
     parser.add_argument("--pareto", action="store_true", help="only group 7 (Pareto, best)")
+    parser.add_argument("--optimize", action="store_true", help="only group 8 (optimize)")
     parser.add_argument(
         "--settle", type=float, default=0.0, metavar="SECONDS",
         help="before each measurement, wait up to this long for other processes to go quiet",
@@ -1281,6 +1376,10 @@ def main(argv: list[str] | None = None) -> int:
             results["pareto"] = bench_pareto()
             print_pareto(results["pareto"])
             raise _Done
+        if args.optimize:
+            results["optimize"] = bench_optimize()
+            print_optimize(results["optimize"])
+            raise _Done
         all60, paper = paper_blocks()
         results["dynamics"] = bench_dynamics(paper)
         print_dynamics(results["dynamics"])
@@ -1305,6 +1404,8 @@ def main(argv: list[str] | None = None) -> int:
         print_mixes(results["mixes"])
         results["pareto"] = bench_pareto()
         print_pareto(results["pareto"])
+        results["optimize"] = bench_optimize()
+        print_optimize(results["optimize"])
         if args.baseline:
             compared = (10_000,) if args.quick else SWEEP_SIZES[1:]
             calls = 20 if args.quick else 40
