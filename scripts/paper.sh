@@ -106,5 +106,10 @@ cli contour "$TRADE" --metric peak_err_x --x controller.position_gain \
     --y simulation.sampling_time --where 'controller.rotor_inertia=[1.0, 0.6, 0.1]' \
     --bound 'correction_impulse <= 59.7' --out "$TRADE/figures/contour_peak_err_x_lambda_Ts.png"
 
+# The open choices calibrated to Table 2 by search (issue 10; about a minute): best.json (the
+# best candidate and the simulate command that reproduces it), evaluations, convergence.png.
+FIT=results/paper-fit
+cli optimize configs/paper-fit.yaml --out "$FIT" --overwrite --quiet
+
 echo "Table 2: $OUT/table2.md; figures: $FIG/; variants: results/paper-variants/ranking.md;" \
-    "optimum: $OUT/optimum.txt; trade-off: $TRADE/front.csv" >&2
+    "optimum: $OUT/optimum.txt; trade-off: $TRADE/front.csv; fit: $FIT/best.json" >&2
