@@ -26,6 +26,5 @@ optimize:
     controller.impulse_mode: {choice: [instant, hold]}
     payload.known: {choice: [false, true]}
   minimize: table2_distance
-  method: de
   budget: 105000                               # 250 generations of 105 candidates x 4 cases
   seed: 0

@@ -169,7 +169,12 @@ def test_the_output_directory(two):
         "controller_rotor_inertia3", "controller_position_gain",
     ]  # fmt: skip
     shown = invoke("table", out, "--all", "--format", "csv")
-    assert shown.exit_code == 0 and len(shown.output.splitlines()) == len(cases) + 1
+    assert shown.exit_code == 0 and len(shown.stdout.splitlines()) == len(cases) + 1
+    shown = invoke("best", out, "--minimize", "peak_err_x", "--json")
+    assert shown.exit_code == 0, shown.output
+    assert json.loads(shown.stdout)["metrics"]["peak_err_x"] == result.best["objective"]
+    shown = invoke("pareto", out, "--minimize", "peak_err_x", "--minimize", "correction_impulse")
+    assert shown.exit_code == 0, shown.output
     assert (out / "convergence.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -486,3 +491,27 @@ def test_run_and_simulate_ignore_a_good_section(tmp_path):
     assert ours[list(layout.METRIC_NAMES)].equals(theirs[list(layout.METRIC_NAMES)])
     # A config without the section hashes as it did before the section existed.
     assert load_space(plain).digest() == load_space(config).digest()
+
+
+def test_vector_and_choice_variables_are_set_as_a_config_sets_them(tmp_path):
+    section = {
+        "variables": {
+            "damping.K": [0.0, 2.0],  # one number for the three joints: C_j = K I_j derived
+            "controller.rotor_inertia": {"choice": [[1.0, 0.6, 0.1], [2.0, 1.2, 0.2]]},
+            "payload.known": {"choice": [False, True]},
+        },
+        "minimize": "rms_err_x", "population": 6, "budget": 60,
+    }  # fmt: skip
+    config = write(tmp_path, section)
+    result = optimize(load_space(config), tmp_path / "out", jobs=1)
+    cases = pd.read_parquet(tmp_path / "out" / "cases.parquet")
+    assert (cases["K1"] == cases["damping_K"]).all() and (cases["K3"] == cases["damping_K"]).all()
+    np.testing.assert_array_equal(cases["C3"], cases["K3"] * 0.1)  # I_3 = 0.1 kg m^2
+    doubled = cases["controller_rotor_inertia"].map(lambda v: list(v) == [2.0, 1.2, 0.2])
+    assert (cases.loc[doubled, "rotor_inertia3"] == 0.2).all() and doubled.any()
+    assert cases["payload_known"].dtype == bool and cases["payload_known"].nunique() == 2
+    best = result.best
+    sets = [f"damping.K={best['variables']['damping.K']!r}",
+            f"controller.rotor_inertia={best['variables']['controller.rotor_inertia']}",
+            f"payload.known={str(best['variables']['payload.known']).lower()}"]  # fmt: skip
+    assert simulate_case(load_case(config, 0, sets)).metrics == best["metrics"]
