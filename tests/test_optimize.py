@@ -378,8 +378,11 @@ def test_a_candidate_is_judged_on_every_scenario_by_its_stat(tmp_path, stat):
     metrics = list(layout.METRIC_NAMES)
     want = aggregate(cases, ["candidate"], metrics, (stat,)).set_index("candidate")
     got = result.evaluations.set_index("candidate")
-    for m in metrics:  # the selection language's numbers (max: the same bits)
-        np.testing.assert_allclose(got[m], want[f"{m}_{stat}"], rtol=1e-15, atol=0)
+    for m in metrics:  # the selection language's numbers (max: numpy's, the same bits)
+        if stat == "max":
+            np.testing.assert_array_equal(got[m], want[f"{m}_{stat}"])
+        else:
+            np.testing.assert_allclose(got[m], want[f"{m}_{stat}"], rtol=1e-15, atol=0)
     assert set(result.evaluations["controller_impulse_mode"]) <= {"instant", "hold"}
 
 
