@@ -423,6 +423,10 @@ METRICS: dict[str, tuple[str, str]] = {
     **_per_joint("peak_current", "A",
                  "largest abs(current) of motor {j} over the substeps (dc_motor; else null)"),
     "electrical_energy": ("J", "integral of sum V i of the motors (dc_motor; else null)"),
+    "desired_momentum": ("N m s", "the sum over the samples of abs(M_plant(q_d) qd_d), all "
+                         "joints: the desired motion's momentum (Table 2's total, a hypothesis)"),
+    "impulse_ratio_paper": ("", "correction impulse / desired_momentum (Table 2's ratio column, "
+                            "as compare reads it)"),
 }  # fmt: skip
 SIGNALS: dict[str, tuple[str, str]] = {
     "t": ("s", "time of the sample"),
@@ -445,6 +449,9 @@ BOOKKEEPING: dict[str, tuple[str, str]] = {
     "status": ("", "ok, diverged (a joint rate beyond 1e3 rad/s, metrics NaN) or error"),
     "message": ("", "the error of a case whose status is error"),
     "wall_time_s": ("s", "computing time per case, averaged over its chunk"),
+    "generation": ("", "optimize: the generation that evaluated the case's candidate"),
+    "candidate": ("", "optimize: the candidate (a setting of the variables) of the case"),
+    "scenario": ("", "optimize: the case of the config's sweep that the candidate ran"),
 }
 
 

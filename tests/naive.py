@@ -446,6 +446,7 @@ def simulate(case, extras=None):
     err = np.zeros((N + 1, 3))
     corr, ff = np.zeros(3), np.zeros(3)
     peak = np.zeros(3)
+    momentum = 0.0  # sum over the sampling instants of |M_plant(q_d) qd_d|, all joints
     with np.errstate(all="ignore"):
         for k in range(N + 1):
             t = k * Ts
@@ -485,6 +486,7 @@ def simulate(case, extras=None):
             traj[k, col["impulse1"] : col["impulse1"] + 3] = imp
             corr += np.abs(imp)
             ff += np.abs(tau_ff) * Ts
+            momentum += np.abs(mass_matrix(q_d, plant) @ qd_d).sum()
             try:
                 if law["law"] != L.LAW_IMPULSE:
                     pass  # tau set by the torque law
@@ -535,6 +537,8 @@ def simulate(case, extras=None):
         metrics[L.IMPULSE_RATIO] = corr.sum() / metrics[L.TOTAL_IMPULSE]
         metrics[L.PEAK_CURRENT : L.PEAK_CURRENT + 3] = peak if drive["dc"] else np.nan
         metrics[L.ELECTRICAL_ENERGY] = y[at["energy"]] if drive["dc"] else np.nan
+        metrics[L.DESIRED_MOMENTUM] = momentum
+        metrics[L.IMPULSE_RATIO_PAPER] = corr.sum() / momentum
     if extras is not None:
         extras["y"] = y
         if drive["dc"]:

@@ -320,7 +320,7 @@ def test_engine_matches_reference(name):
     ref_metrics, ref_status, ref_trajectory = reference(name)
     assert status == ref_status == L.STATUS_OK
     assert np.all(np.isfinite(metrics[: L.PEAK_CURRENT]))
-    assert np.all(np.isnan(metrics[L.PEAK_CURRENT :]))  # no motor: no currents, no energy
+    assert np.all(np.isnan(metrics[L.PEAK_CURRENT : L.ELECTRICAL_ENERGY + 1]))  # no motor
     # Spec section 8: 1e-9 relative on every metric. atol 1e-12 (m, rad, N m s) only matters
     # for a metric that is ~0; none of these cases has one below 1e-3.
     close = np.isclose(metrics, ref_metrics, rtol=1e-9, atol=1e-12, equal_nan=True)

@@ -204,7 +204,8 @@ def test_cases_parquet_content(mixed):
     assert (diverged == (frame["disturbance_torque2"] == 100000.0)).all()
     assert frame.loc[diverged, METRICS].isna().all().all()
     assert frame.loc[~diverged, METRICS[: layout.PEAK_CURRENT]].notna().all().all()
-    assert frame[METRICS[layout.PEAK_CURRENT :]].isna().all().all()  # no motor: no currents
+    drive = METRICS[layout.PEAK_CURRENT : layout.ELECTRICAL_ENERGY + 1]
+    assert frame[drive].isna().all().all()  # no motor: no currents
     assert (frame["message"] == "").all()
     assert (frame["wall_time_s"] >= 0).all()
     table = space.table()

@@ -21,10 +21,12 @@ import numpy as np
 from .dynamics import (
     N_COEFFICIENTS,
     N_CONSTANTS,
+    absolute_inertia,
     arm_constants_lanes,
     geared_impulse_response,
     impulse_response,
     inverse_dynamics,
+    link_trig,
     rigid_coefficients,
 )
 from .jit import jit, jit_inline
@@ -41,6 +43,7 @@ from .layout import (
     CONTROL_STATE,
     CORRECTION_IMPULSE,
     DAMPING,
+    DESIRED_MOMENTUM,
     DESIRED_POSE,
     DESIRED_Q,
     DESIRED_QD,
@@ -55,6 +58,7 @@ from .layout import (
     IMPULSE_HOLD,
     IMPULSE_MODE,
     IMPULSE_RATIO,
+    IMPULSE_RATIO_PAPER,
     LAW,
     LAW_COMPUTED_TORQUE,
     LAW_IMPULSE,
@@ -259,8 +263,12 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
             _record_drive_state(trajectory[step], variant, w.drive_k[0], S)
         if step == n_samples:
             break
+        d = w.desired[0]
+        trig = link_trig(d[DESIRED_Q], d[DESIRED_Q + 1], d[DESIRED_Q + 2])
         for i in range(n):
             d = w.desired[i]
+            if i > 0 and not same_path:  # the same desired angles give the same bits
+                trig = link_trig(d[DESIRED_Q], d[DESIRED_Q + 1], d[DESIRED_Q + 2])
             ff1, ff2, ff3 = feedforward(w.model_k[i], b.loads, i, d)
             if drive is not None:  # the drive's rotors and friction
                 ff1, ff2, ff3 = drive_feedforward(w.drive_k[i], d, ff1, ff2, ff3)
@@ -278,6 +286,7 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
                 if dc:
                     _command_voltage(w.drive_k[i], S, w.control, i, variant)
             _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
+            _add_momentum(metrics[i], w.plant_k[i], d, trig)
             if record and i == 0:
                 row = trajectory[step]
                 row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
@@ -432,6 +441,26 @@ def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
 
 
 @jit_inline
+def _add_momentum(m, k, d, trig):
+    """Sum |M_plant(q_d) qd_d| over the joints at a sampling instant (`desired_momentum`).
+
+    The generalized momentum of the desired motion in the plant: M qd = L^T D(a) ad with the
+    absolute rates ad = L qd (core.dynamics); k are the plant's constants of the lane, trig
+    `link_trig` of the desired angles.
+    """
+    qd = DESIRED_QD
+    c1, s1, c2, s2, c3, s3 = trig
+    (d11, d12, d13, d22, d23, d33), _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
+    ad1 = d[qd]
+    ad2 = ad1 + d[qd + 1]
+    ad3 = ad2 + d[qd + 2]
+    p1 = d11 * ad1 + d12 * ad2 + d13 * ad3
+    p2 = d12 * ad1 + d22 * ad2 + d23 * ad3
+    p3 = d13 * ad1 + d23 * ad2 + d33 * ad3
+    m[DESIRED_MOMENTUM] += abs(p1 + p2 + p3) + abs(p2 + p3) + abs(p3)
+
+
+@jit_inline
 def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
     """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by M_plant^-1 J."""
     T = HELD_TORQUE
@@ -542,6 +571,7 @@ def _finish(m, n_samples, ok):
     correction = m[CORRECTION_IMPULSE + 3]
     m[TOTAL_IMPULSE] = correction + m[FEEDFORWARD_IMPULSE + 3]
     m[IMPULSE_RATIO] = correction / m[TOTAL_IMPULSE]
+    m[IMPULSE_RATIO_PAPER] = correction / m[DESIRED_MOMENTUM]
 
 
 @jit

@@ -28,6 +28,8 @@ _NAMES = {
 _SPECIAL_NAMES = {
     "total_impulse": "total impulse",
     "impulse_ratio": "correction / total impulse",
+    "desired_momentum": "desired momentum, summed",
+    "impulse_ratio_paper": "correction impulse / desired momentum",
     "sampling_time": "sampling time T_s",
     "simulation_sampling_time": "sampling time T_s",
 }
