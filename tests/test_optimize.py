@@ -50,6 +50,16 @@ TWO = {
 }
 
 
+def same_metrics(got: dict, want: dict) -> bool:
+    """Equal to the last bit; a metric that is null (the drive's, without a motor) in both."""
+    def null(v):
+        return v is None or (isinstance(v, float) and np.isnan(v))
+
+    return got.keys() == want.keys() and all(
+        (null(got[k]) and null(want[k])) or got[k] == want[k] for k in got
+    )
+
+
 def write(tmp_path, optimize_section=None, name="search.yaml", **sections):
     config = {**BASE, **sections}
     if optimize_section is not None:
@@ -113,7 +123,7 @@ def test_the_optimum_is_reproduced_by_simulate_to_the_last_bit(two):
     assert best == {**result.best}
     sets = [f"{path}={value!r}" for path, value in best["variables"].items()]
     again = simulate_case(load_case(config, 0, sets))
-    assert again.metrics == best["metrics"]  # exact: floats written with repr precision
+    assert same_metrics(again.metrics, best["metrics"])  # exact: floats with repr precision
     assert best["command"].startswith(f"impulse-sweep simulate {config} --case 0 --set ")
     shown = invoke("simulate", config, *(a for s in sets for a in ("--set", s)), "--json")
     assert shown.exit_code == 0, shown.output
@@ -396,7 +406,7 @@ def test_the_sampling_time_is_rounded_to_whole_samples(tmp_path):
     best = result.best
     ts_best = best["variables"]["simulation.sampling_time"]
     again = simulate_case(load_case(config, 0, [f"simulation.sampling_time={ts_best!r}"]))
-    assert again.metrics == best["metrics"]
+    assert same_metrics(again.metrics, best["metrics"])
 
 
 # --- Table 2 -----------------------------------------------------------------------------------
@@ -517,4 +527,4 @@ def test_vector_and_choice_variables_are_set_as_a_config_sets_them(tmp_path):
     sets = [f"damping.K={best['variables']['damping.K']!r}",
             f"controller.rotor_inertia={best['variables']['controller.rotor_inertia']}",
             f"payload.known={str(best['variables']['payload.known']).lower()}"]  # fmt: skip
-    assert simulate_case(load_case(config, 0, sets)).metrics == best["metrics"]
+    assert same_metrics(simulate_case(load_case(config, 0, sets)).metrics, best["metrics"])
