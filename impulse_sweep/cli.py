@@ -47,6 +47,9 @@ SetOption = Annotated[
         "--set", metavar="PATH=VALUE", help="Override a config field (YAML value); repeatable."
     ),
 ]
+ResultsOut = Annotated[
+    Path | None, typer.Option(help="Results directory [default: results/<name>].")
+]
 MaxCases = Annotated[int, typer.Option(help="Refuse sweeps larger than this.", min=1)]
 DebugOption = Annotated[
     bool, typer.Option("--debug", help="Show Python tracebacks on errors (here or before it).")
@@ -135,9 +138,7 @@ def validate(config: ConfigPath, set_: SetOption = None, max_cases: MaxCases = M
 @command("impulse-sweep run configs/paper.yaml -j 2")
 def run(
     config: ConfigPath,
-    out: Annotated[
-        Path | None, typer.Option(help="Results directory [default: results/<name>].")
-    ] = None,
+    out: ResultsOut = None,
     jobs: Annotated[
         int | None,
         typer.Option("--jobs", "-j", min=1, help="Worker processes [default: all cores]."),
@@ -810,9 +811,7 @@ def sensitivity(
 @command("impulse-sweep optimize configs/paper-fit.yaml --json")
 def optimize(
     config: ConfigPath,
-    out: Annotated[
-        Path | None, typer.Option(help="Results directory [default: results/<name>].")
-    ] = None,
+    out: ResultsOut = None,
     jobs: Annotated[
         int | None,
         typer.Option("--jobs", "-j", min=1, help="Threads per generation [default: all cores]."),
