@@ -46,3 +46,36 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if Path(str(item.fspath)).name in NOJIT_FILES:
             item.add_marker(pytest.mark.nojit)
+
+
+TINY = """\
+name: tiny
+trajectory: {start: [1.0, -0.35, 0.0], end: [0.3, 0.6, 90.0], duration: 0.5}
+simulation: {sampling_time: 0.005, t_end: 0.5}
+payload: {force: 20.0}
+disturbance: {time: 0.25, force: [0.0, -10.0]}
+sweep:
+  grid:
+    damping.K: [0.0, 0.9, 1.9]
+    simulation.sampling_time: [0.005, 0.01]
+"""
+
+
+def invoke(*args):
+    """The CLI through typer's runner, arguments as strings."""
+    from typer.testing import CliRunner
+
+    from impulse_sweep.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> tuple[Path, Path]:
+    """(config, results directory) of a 3 x 2 sweep of 0.5 s cases, run through the CLI."""
+    base = tmp_path_factory.mktemp("tiny")
+    config = base / "tiny.yaml"
+    config.write_text(TINY)
+    result = invoke("run", config, "--out", base / "results", "-j", "1", "-q")
+    assert result.exit_code == 0, result.output
+    return config, base / "results"

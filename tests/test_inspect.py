@@ -11,44 +11,15 @@ import io
 import json
 import re
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pytest
+from conftest import invoke
 from numpy.testing import assert_array_equal
-from typer.testing import CliRunner
 
 from impulse_sweep import figures, load_space, params
-from impulse_sweep.cli import app
 from impulse_sweep.core.layout import METRIC_NAMES, TRAJECTORY_COLUMNS
 from impulse_sweep.simulate import simulate_case
-
-TINY = """\
-name: tiny
-trajectory: {start: [1.0, -0.35, 0.0], end: [0.3, 0.6, 90.0], duration: 0.5}
-simulation: {sampling_time: 0.005, t_end: 0.5}
-payload: {force: 20.0}
-disturbance: {time: 0.25, force: [0.0, -10.0]}
-sweep:
-  grid:
-    damping.K: [0.0, 0.9, 1.9]
-    simulation.sampling_time: [0.005, 0.01]
-"""
-
-
-def invoke(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory) -> tuple[Path, Path]:
-    base = tmp_path_factory.mktemp("inspect")
-    config = base / "tiny.yaml"
-    config.write_text(TINY)
-    assert invoke("run", config, "--out", base / "results", "-j", "1", "-q").exit_code == 0
-    return config, base / "results"
-
 
 # --- summary -------------------------------------------------------------------------------
 

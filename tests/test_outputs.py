@@ -15,41 +15,18 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
+from conftest import TINY, invoke
 
 from impulse_sweep import figures, params
-from impulse_sweep.cli import app
 from impulse_sweep.core.layout import METRIC_NAMES, TRAJECTORY_COLUMNS
 from impulse_sweep.errors import OutputError
 from impulse_sweep.outputs import CASE_KEY, COLUMNS_KEY, EXTENSIONS, Kind, output_format
 
-TINY = """\
-name: tiny
-trajectory: {start: [1.0, -0.35, 0.0], end: [0.3, 0.6, 90.0], duration: 0.5}
-simulation: {sampling_time: 0.005, t_end: 0.5}
-payload: {force: 20.0}
-disturbance: {time: 0.25, force: [0.0, -10.0]}
-sweep:
-  grid:
-    damping.K: [0.0, 0.9, 1.9]
-    simulation.sampling_time: [0.005, 0.01]
-"""
 PARQUET_MAGIC = b"PAR1"
 
 
-def invoke(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory) -> tuple[Path, Path]:
-    """(config, results directory) of a 3 x 2 sweep, run through the CLI."""
-    base = tmp_path_factory.mktemp("outputs")
-    config = base / "tiny.yaml"
-    config.write_text(TINY)
-    result = invoke("run", config, "--out", base / "results", "-j", "1", "-q")
-    assert result.exit_code == 0, result.output
-    return config, base / "results"
 
 
 def is_parquet(path: Path) -> bool:
