@@ -69,8 +69,8 @@ from .cases import CaseSpace, check_table, flatten, label_column, pack, plain_va
 from .core import layout
 from .errors import ConfigError, RunError
 from .paper import METRICS as TABLE2_METRICS
-from .paper import PAPER_K, PAPER_SAMPLING_TIME, table2_distance
-from .results import ATOL, RTOL, aggregate, parse_constraint
+from .paper import PAPER_K, PAPER_SAMPLING_TIME, paper_case_masks, table2_distance
+from .results import aggregate, parse_constraint
 
 EVALUATIONS_FILE = "evaluations.parquet"
 BEST_FILE = "best.json"
@@ -262,14 +262,9 @@ class Problem:
                     f"{where}: compares Table 2's rows (K, Ts = 5 ms); {v.path} cannot be a "
                     "variable with it"
                 )
-        K1 = resolved["K1"].to_numpy(float)
-        uniform = np.isclose(K1, resolved["K2"], rtol=RTOL, atol=ATOL) & np.isclose(
-            K1, resolved["K3"], rtol=RTOL, atol=ATOL
-        )
-        at_ts = np.isclose(resolved["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
         rows = []
-        for k in PAPER_K:
-            hit = np.flatnonzero(uniform & at_ts & np.isclose(K1, k, rtol=RTOL, atol=ATOL))
+        for k, mask in zip(PAPER_K, paper_case_masks(resolved), strict=True):
+            hit = np.flatnonzero(mask)
             if len(hit) != 1:
                 raise ConfigError(
                     f"{where}: needs the sweep to hold each of Table 2's cases (K = 0, 0.1, 0.9, "

@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 
 from .errors import ResultsError
-from .figures.tables import PAPER_K, PAPER_SAMPLING_TIME, TABLE2_COLUMNS
-from .results import ATOL, RTOL, Results, hashable
+from .figures.tables import PAPER_K, PAPER_SAMPLING_TIME, TABLE2_COLUMNS, paper_case_masks
+from .results import Results, hashable
 
 # Table 2 of the paper, rows 1*-4*, columns as TABLE2_COLUMNS.
 PAPER_TABLE2 = pd.DataFrame(
@@ -68,20 +68,17 @@ def rank_variants(results: Results) -> pd.DataFrame:
             "run the sweep again"
         )
     variant = [c for c in results.swept_columns if c not in _ROW_COLUMNS]
-    K1 = cases["K1"].to_numpy(float)
-    uniform = np.isclose(K1, cases["K2"], rtol=RTOL, atol=ATOL) & np.isclose(
-        K1, cases["K3"], rtol=RTOL, atol=ATOL
-    )
-    at_ts = np.isclose(cases["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
-    table = cases[uniform & at_ts].copy()
+    # Which Table 2 row each case is (-1: none), then the four rows of each variant.
+    row = np.select(paper_case_masks(cases), range(len(PAPER_K)), -1)
+    table = cases[row >= 0].assign(_paper_row=row[row >= 0])
     keys = {c: hashable(table[c]) for c in variant}
     rows = []
     groups = table.groupby(list(keys.values()), sort=False) if variant else [((), table)]
     for key, group in groups:
-        picked = [group[np.isclose(group["K1"], k, rtol=RTOL, atol=ATOL)] for k in PAPER_K]
+        picked = [group[group["_paper_row"] == i] for i in range(len(PAPER_K))]
         if any(len(p) != 1 for p in picked):
             continue
-        ours = pd.concat(picked)
+        ours = pd.concat(picked).drop(columns="_paper_row")
         if (ours["status"] != "ok").any():
             continue
         values = ours[list(METRICS)].to_numpy(float)

@@ -70,6 +70,18 @@ class Table:
     notes: list[str]  # what the reader should know (paper cases missing from the sweep)
 
 
+def paper_case_masks(cases: pd.DataFrame) -> list[np.ndarray]:
+    """One boolean mask per Table 2 case (PAPER_K, in order): the rows whose K is that value on
+    every joint, at Ts = PAPER_SAMPLING_TIME (within RTOL, ATOL). `cases` needs K1..3 and
+    sampling_time."""
+    K1 = cases["K1"].to_numpy(float)
+    uniform = np.isclose(K1, cases["K2"], rtol=RTOL, atol=ATOL) & np.isclose(
+        K1, cases["K3"], rtol=RTOL, atol=ATOL
+    )
+    at_ts = np.isclose(cases["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
+    return [uniform & at_ts & np.isclose(K1, k, rtol=RTOL, atol=ATOL) for k in PAPER_K]
+
+
 def _paper_rows(results: Results) -> tuple[pd.DataFrame, list[str]]:
     cases = results.cases
     needed = ["K1", "K2", "K3", "sampling_time"]
@@ -78,14 +90,9 @@ def _paper_rows(results: Results) -> tuple[pd.DataFrame, list[str]]:
             f"{results.path}: no K1..3 / sampling_time columns to find the paper's cases by; "
             "choose other rows (all of them, or a where slice)"
         )
-    K1 = cases["K1"].to_numpy(float)
-    same = np.isclose(K1, cases["K2"], rtol=RTOL, atol=ATOL) & np.isclose(
-        K1, cases["K3"], rtol=RTOL, atol=ATOL
-    )
-    ts = np.isclose(cases["sampling_time"], PAPER_SAMPLING_TIME, rtol=RTOL, atol=ATOL)
     parts, labels, missing = [], [], []
-    for i, k in enumerate(PAPER_K, start=1):
-        rows = cases[same & ts & np.isclose(K1, k, rtol=RTOL, atol=ATOL)]
+    for i, (k, mask) in enumerate(zip(PAPER_K, paper_case_masks(cases), strict=True), start=1):
+        rows = cases[mask]
         if rows.empty:
             missing.append(f"{i}* (K = {k:g})")
         parts.append(rows)
