@@ -692,6 +692,11 @@ def table(
     names = [c.strip() for text in columns or [] for c in text.split(",") if c.strip()]
     results = load_results(results_dir)
     if by or stat:
+        chosen = [f for f, v in (("--all", all_), ("--sort", sort), ("--top", top),
+                                 ("--columns", names), ("--desc", desc)) if v]  # fmt: skip
+        if chosen:
+            raise InputError(f"--by, --stat: one row per group; {', '.join(chosen)} choose "
+                             "cases and cannot be combined with them")  # fmt: skip
         groups = [c.strip() for text in by or [] for c in text.split(",") if c.strip()]
         metrics = [c.strip() for text in metric or [] for c in text.split(",") if c.strip()]
         cases, _ = select(results.cases, where or [])

@@ -116,3 +116,27 @@ def test_best_and_pareto_rank_design_points_by_the_statistic(robust):
     keys = means.to_numpy()
     on_front = [not any((o <= k).all() and (o < k).any() for o in keys) for k in keys]
     assert sorted(got["case_id"]) == sorted(worst.loc[means.index[on_front], "first"])
+
+
+def test_table_stat_refuses_the_options_that_choose_cases(robust):
+    out, _ = robust
+    for extra in (["--all"], ["--sort", "peak_err_x"], ["--top", "3"], ["--columns", "K1"]):
+        result = invoke("table", out, "--stat", "p95", *extra)
+        assert result.exit_code == 2 and extra[0] in result.output, result.output
+
+
+def test_pareto_by_writes_each_group_s_front(robust):
+    out, cases = robust
+    path = out.parent / "fronts.csv"
+    result = invoke("pareto", out, "--minimize", "peak_err_x", "--minimize", "rms_err_y",
+                    "--by", "damping.K", "--out", path, "--plot", out.parent / "fronts.png")
+    assert result.exit_code == 0, result.output
+    got = pd.read_csv(path)
+    ok = cases[cases["status"] == "ok"]
+    want = []
+    for _, group in ok.groupby("damping_K"):
+        keys = group[["peak_err_x", "rms_err_y"]].to_numpy()
+        want += [c for c, k in zip(group["case_id"], keys, strict=True)
+                 if not any((o <= k).all() and (o < k).any() for o in keys)]  # fmt: skip
+    assert sorted(got["case_id"]) == sorted(want)
+    assert (out.parent / "fronts.png").read_bytes()[:4] == b"\x89PNG"
