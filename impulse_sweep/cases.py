@@ -9,6 +9,7 @@ in memory at once.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -28,6 +29,7 @@ from .core.engine import path_failure
 from .errors import UnusualValueWarning
 
 MAX_CASES = 10_000_000  # larger sweeps need an explicit --max-cases
+
 
 def columns_of(path: str) -> tuple[str, ...]:
     """The flat columns a schema path sets: 'damping.K' -> K1..K3, 'damping.K3' -> K3."""
@@ -63,6 +65,14 @@ class Axis:
 
     def __len__(self) -> int:
         return len(self.fields)
+
+    @functools.cached_property
+    def label_arrays(self) -> dict[str, np.ndarray]:
+        return {c: self.labels[c].to_numpy() for c in self.labels}
+
+    @functools.cached_property
+    def field_arrays(self) -> dict[str, np.ndarray]:
+        return {c: self.fields[c].to_numpy() for c in self.fields}
 
 
 def label_column(path: str) -> str:
@@ -229,16 +239,24 @@ class CaseSpace:
         resolved False leaves the derived defaults unset (NaN), for a caller that sets more
         fields before `resolve` (an optimizer's candidates on these cases).
         """
+        return pd.DataFrame(self.columns(case_id, resolved))
+
+    def columns(self, case_id: np.ndarray, resolved: bool = True) -> dict[str, Any]:
+        """The columns of `cases` as arrays, without the DataFrame: what the runner packs.
+
+        Per chunk, pandas' per-column work costs more than the arrays themselves (tenths of a
+        millisecond per case for a chunk of a hundred), so the runner reads these directly.
+        """
         case_id = np.asarray(case_id, dtype=np.int64)
         columns: dict[str, Any] = {"case_id": case_id}
         flat = {c: np.full(len(case_id), v) for c, v in self.base.items()}
         design, sample_id = case_id // self.n_samples, case_id % self.n_samples
         for axis, stride in zip(self.axes, self._strides, strict=True):
             index = (design // stride) % len(axis)
-            for col in axis.labels:
-                columns[col] = _take(axis.labels[col], index)
-            for col in axis.fields:
-                flat[col] = axis.fields[col].to_numpy()[index]
+            for col, values in axis.label_arrays.items():
+                columns[col] = _take(values, index)
+            for col, values in axis.field_arrays.items():
+                flat[col] = values[index]
         if self.sample:
             columns["sample_id"] = sample_id
             for path, values in self._samples.items():
@@ -246,8 +264,10 @@ class CaseSpace:
                 columns[label_column(path)] = picked
                 (flat_column,) = columns_of(path)
                 flat[flat_column] = picked
-        frame = pd.DataFrame({**columns, **flat})
-        return resolve(frame) if resolved else frame
+        columns.update(flat)
+        if resolved:
+            columns.update(_resolved(columns))
+        return columns
 
     def check(self, block: int = 65_536) -> None:
         """Check every case's cross-field rules and path; ConfigError names the first failure.
@@ -315,52 +335,67 @@ def _config_digest(config: Config) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _take(values: pd.Series, index: np.ndarray) -> Any:
-    picked = values.to_numpy()[index]
+def _take(values: np.ndarray, index: np.ndarray) -> Any:
+    picked = values[index]
     if picked.dtype == object and all(isinstance(v, float | int) for v in picked):
         return picked.astype(float)
     if picked.dtype == object and any(isinstance(v, list) for v in picked):
-        return pd.Series(list(picked), dtype=object).map(lambda v: [float(x) for x in v]).to_list()
+        return [[float(x) for x in v] for v in picked]
     return picked
 
 
 def resolve(table: pd.DataFrame) -> pd.DataFrame:
     """Fill defaults that depend on other fields: the registry's `default_from` (t_end, the
     rotor inertia) and K_i = C_i / I_i."""
-    for param in params.PARAMS:
-        for source in param.sources:  # in order: the first non-null source wins
-            for j, column in enumerate(param.columns):
-                table[column] = table[column].astype(float).fillna(_source(table, source, j))
-    for j in (1, 2, 3):  # J_m = 0 where not given (after it gave the rotor inertia's default)
-        column = f"drive_rotor_inertia{j}"
-        table[column] = table[column].astype(float).fillna(0.0)
-    for j in (1, 2, 3):
-        inertia = table[f"inertia{j}"].astype(float)
-        K, C = table[f"K{j}"].astype(float), table[f"C{j}"].astype(float)
-        table[f"given_both{j}"] = K.notna() & C.notna()
-        table[f"C{j}"] = C.fillna(K * inertia).fillna(0.0)
-        table[f"K{j}"] = K.fillna(table[f"C{j}"] / inertia)
-    table["payload_known"] = table["payload_known"].astype(bool)
-    for param in params.PARAMS:
-        if isinstance(param.kind, type):  # choices as plain strings
-            table[param.columns[0]] = table[param.columns[0]].astype(str)
+    for column, values in _resolved(table).items():
+        table[column] = values
     return table
 
 
-def _source(table: pd.DataFrame, source: str, component: int) -> pd.Series:
-    """Component `component` of a leaf or a params.COMPUTED quantity, per case (NaN: unset)."""
-    if source in params.COMPUTED:
-        args, function = params.COMPUTED[source]
-        return function(*(_source(table, a, component) for a in args))
-    return table[params.BY_PATH[source].columns[component]].astype(float)
+def _resolved(table: pd.DataFrame | Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """The columns `resolve` sets, as arrays, from a case table or its columns."""
+    out: dict[str, np.ndarray] = {}
+
+    def column(name: str) -> np.ndarray:  # as resolved so far
+        return out[name] if name in out else np.asarray(table[name], dtype=float)
+
+    def source(name: str, component: int) -> np.ndarray:
+        """Component `component` of a leaf or a params.COMPUTED quantity (NaN: unset)."""
+        if name in params.COMPUTED:
+            args, function = params.COMPUTED[name]
+            return function(*(source(a, component) for a in args))
+        return column(params.BY_PATH[name].columns[component])
+
+    def fill(values: np.ndarray, other: Any) -> np.ndarray:
+        return np.where(np.isnan(values), other, values)
+
+    with np.errstate(all="ignore"):  # NaN and inf quietly, as pandas computes them
+        for param in params.PARAMS:
+            for name in param.sources:  # in order: the first non-null source wins
+                for j, col in enumerate(param.columns):
+                    out[col] = fill(column(col), source(name, j))
+        for j in (1, 2, 3):  # J_m = 0 where not given (after it gave the rotor inertia's default)
+            out[f"drive_rotor_inertia{j}"] = fill(column(f"drive_rotor_inertia{j}"), 0.0)
+        for j in (1, 2, 3):
+            inertia, K, C = column(f"inertia{j}"), column(f"K{j}"), column(f"C{j}")
+            out[f"given_both{j}"] = ~np.isnan(K) & ~np.isnan(C)
+            out[f"C{j}"] = fill(fill(C, K * inertia), 0.0)
+            out[f"K{j}"] = fill(K, out[f"C{j}"] / inertia)
+    out["payload_known"] = np.asarray(table["payload_known"]).astype(bool)
+    for param in params.PARAMS:
+        if isinstance(param.kind, type):  # choices as plain strings
+            col = param.columns[0]
+            out[col] = np.asarray(table[col]).astype(str)
+    return out
 
 
-def _kernel_values(param: params.Param, values: pd.Series, component: int) -> np.ndarray:
+def _kernel_values(param: params.Param, values: Any, component: int) -> np.ndarray:
     """A column as the kernel reads it: choices as codes, degrees as radians, flags as 0/1."""
     if isinstance(param.kind, type):
         codes = KERNEL_CODES[param.path]
-        return values.map(lambda v: codes[v]).to_numpy(dtype=float)
-    out = values.to_numpy(dtype=float)
+        names, inverse = np.unique(np.asarray(values), return_inverse=True)
+        return np.array([codes[v] for v in names], dtype=float)[inverse]
+    out = np.asarray(values, dtype=float)
     return np.deg2rad(out) if param.unit_of(component) == "deg" else out
 
 
@@ -382,37 +417,39 @@ KERNEL_CODES = {
 _TARGETS = {"arm": ("model", "plant")}
 
 
-def pack(table: pd.DataFrame) -> layout.Blocks:
-    """The kernels' parameter blocks, (field, case) arrays, of a resolved case table."""
-    n = len(table)
-    arrays = {
-        name: np.zeros((len(fields), n))
-        for name, fields in zip(layout.Blocks._fields, layout.BLOCK_FIELDS, strict=True)
-    }
-    index = {
-        name: {f: i for i, f in enumerate(fields)}
-        for name, fields in zip(layout.Blocks._fields, layout.BLOCK_FIELDS, strict=True)
-    }
+# Each block's row of each field.
+_ROWS = {
+    name: {f: i for i, f in enumerate(fields)}
+    for name, fields in zip(layout.Blocks._fields, layout.BLOCK_FIELDS, strict=True)
+}
+
+
+def pack(table: pd.DataFrame | Mapping[str, Any]) -> layout.Blocks:
+    """The kernels' parameter blocks, (field, case) arrays, of a resolved case table (or its
+    columns, `CaseSpace.columns`)."""
+    n = len(table["sampling_time"])
+    arrays = {name: np.zeros((len(rows), n)) for name, rows in _ROWS.items()}
+    index = _ROWS
     for param in params.PARAMS:
         for j, (column, field) in enumerate(zip(param.columns, param.fields, strict=False)):
             values = _kernel_values(param, table[column], j)
             for block in _TARGETS.get(param.block, (param.block,)):
                 arrays[block][index[block][field]] = values
     sim, loads = arrays["sim"], arrays["loads"]
-    ts = table["sampling_time"].to_numpy(dtype=float)
-    sim[index["sim"]["n_samples"]] = np.round(table["t_end"].to_numpy(dtype=float) / ts)
-    n_sub = np.ceil(ts / table["max_step"].to_numpy(dtype=float) - 1e-9)
+    ts = np.asarray(table["sampling_time"], dtype=float)
+    sim[index["sim"]["n_samples"]] = np.round(np.asarray(table["t_end"], dtype=float) / ts)
+    n_sub = np.ceil(ts / np.asarray(table["max_step"], dtype=float) - 1e-9)
     sim[index["sim"]["n_sub"]] = n_sub
     # The disturbance starts at the first RK4 substep boundary at or after its time.
     substep = ts / n_sub
     loads[index["loads"]["disturbance_step"]] = np.ceil(
-        table["disturbance_time"].to_numpy(float) / substep - 1e-9
+        np.asarray(table["disturbance_time"], dtype=float) / substep - 1e-9
     )
     _payload_as_mass(table, arrays, index)
     return layout.Blocks(**arrays)
 
 
-def _payload_as_mass(table: pd.DataFrame, arrays: dict, index: dict) -> None:
+def _payload_as_mass(table: pd.DataFrame | Mapping[str, Any], arrays: dict, index: dict) -> None:
     """payload.model = mass: a point mass W / g at the tip of link 3 joins that link.
 
     It joins the plant's link 3, and the model's where the payload is known, instead of the
@@ -420,12 +457,13 @@ def _payload_as_mass(table: pd.DataFrame, arrays: dict, index: dict) -> None:
     I3' = I3 + m3 (r3 - r3')^2 + m_p (l3 - r3')^2 (parallel axes). C and the default rotor
     inertia were resolved from the link inertias before, as for a force.
     """
-    as_mass = (table["payload_model"] == "mass").to_numpy()
+    as_mass = np.asarray(table["payload_model"]) == "mass"
     if not as_mass.any():
         return
+    force = np.asarray(table["payload_force"], dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):  # g = 0 is refused by check_table
-        m_p = table["payload_force"].to_numpy(float) / table["gravity"].to_numpy(float)
-    known = table["payload_known"].to_numpy(bool)
+        m_p = force / np.asarray(table["gravity"], dtype=float)
+    known = np.asarray(table["payload_known"], dtype=bool)
     for block, where in (("plant", as_mass), ("model", as_mass & known)):
         a, f = arrays[block], index[block]
         m3, r3, l3 = a[f["mass3"]], a[f["centroid3"]], a[f["length3"]]
@@ -437,7 +475,7 @@ def _payload_as_mass(table: pd.DataFrame, arrays: dict, index: dict) -> None:
         for field, value in (("mass3", mass), ("centroid3", centroid), ("inertia3", inertia)):
             a[f[field]] = np.where(where, value, a[f[field]])
     loads = arrays["loads"]
-    loads[index["loads"]["payload_force"]] = np.where(as_mass, 0.0, table["payload_force"])
+    loads[index["loads"]["payload_force"]] = np.where(as_mass, 0.0, force)
 
 
 def case_keys(blocks: layout.Blocks) -> list[str]:
@@ -615,9 +653,7 @@ def _which(table: pd.DataFrame, space: CaseSpace, row: int) -> str:
     varied = getattr(space, "varied", space.swept)
     if not varied:
         return ""
-    values = ", ".join(
-        f"{p}={plain_value(table[label_column(p)].iloc[row])!r}" for p in varied
-    )
+    values = ", ".join(f"{p}={plain_value(table[label_column(p)].iloc[row])!r}" for p in varied)
     return f" (case {int(table['case_id'].iloc[row])}: {values})"
 
 

@@ -113,9 +113,12 @@ def run_chunk(
                 report(len(frames[-1]))
         return frames[0] if len(frames) == 1 else pd.concat(frames, ignore_index=True)
     kernel = kernel or simulate_many
-    table = space.cases(case_id)
+    # A grid's cases as arrays (CaseSpace.columns): a DataFrame per chunk would cost more
+    # than the arrays. Other sources give their table.
+    columns = getattr(space, "columns", None)
+    table = columns(case_id) if columns else space.cases(case_id)
     blocks = pack(table)
-    n = len(table)
+    n = len(case_id)
     metrics = np.full((n, layout.N_METRICS), np.nan)
     codes = np.zeros(n, dtype=np.int64)
     status = np.empty(n, dtype=object)
@@ -139,15 +142,22 @@ def run_chunk(
 
 
 def result_frame(space, table, blocks, metrics, status, messages, wall) -> pd.DataFrame:
+    """The rows of cases.parquet of some cases: their case table's (or columns') bookkeeping,
+    swept and recorded columns, then the metrics."""
     labels = space.swept_columns
-    out = {"case_id": table["case_id"].to_numpy(), "case_key": case_keys(blocks)}
-    out.update({col: table[col] for col in labels if col not in PARAMETER_COLUMNS})
-    out.update({col: table[col] for col in PARAMETER_COLUMNS})
+    out = {"case_id": np.asarray(table["case_id"]), "case_key": case_keys(blocks)}
+    out.update({col: _values(table[col]) for col in labels if col not in PARAMETER_COLUMNS})
+    out.update({col: _values(table[col]) for col in PARAMETER_COLUMNS})
     out.update({name: metrics[:, i] for i, name in enumerate(layout.METRIC_NAMES)})
     out["status"] = status.astype(str)
     out["message"] = messages.astype(str)
-    out["wall_time_s"] = np.full(len(table), wall)
-    return pd.DataFrame(out).reset_index(drop=True)
+    out["wall_time_s"] = np.full(len(out["case_id"]), wall)
+    return pd.DataFrame(out)
+
+
+def _values(column):
+    # A Series' values without its index (its dtype kept): no alignment when framed.
+    return column.array if isinstance(column, pd.Series) else column
 
 
 def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
