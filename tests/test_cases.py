@@ -13,12 +13,13 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from impulse_sweep import config as cfg
-from impulse_sweep.cases import CaseSpace, case_keys, expand, pack
+from impulse_sweep.cases import CaseSpace, case_keys, expand, pack, resolve
 from impulse_sweep.config import ConfigError
 from impulse_sweep.core import layout
 
@@ -226,6 +227,23 @@ def test_resolved_defaults():
     assert table[["K1", "K2", "K3"]].iloc[0].tolist() == [0.5, 0.3 / 0.6, 0.0]
     assert table[["C1", "C2", "C3"]].iloc[0].tolist() == [0.5 * 1.0, 0.3, 0.0]
     assert space_of().table()[["K1", "C1"]].iloc[0].tolist() == [0.0, 0.0]  # no damping given
+
+
+def test_resolving_a_table_gives_the_resolved_cases():
+    # resolve (a DataFrame: an optimizer's candidates) and the grid's array path agree.
+    space = space_of(
+        {
+            "grid": {"damping.K1": [0.2, 0.5], "drive.rotor_inertia": [None, 1e-4]},
+            "zip": {"trajectory.elbow": ["up", "down"], "payload.known": [False, True]},
+        },
+        checked=False,
+        damping={"C": [None, 0.3, None]},
+        trajectory={"start": [0.9, -0.35, 0.0], "end": [0.3, 0.6, 90.0], "duration": 1.0},
+    )
+    ids = np.array([7, 0, 3, 3, 5], dtype=np.int64)
+    unresolved = space.cases(ids, resolved=False)
+    assert unresolved[["K2", "t_end", "rotor_inertia1"]].isna().all().all()
+    pd.testing.assert_frame_equal(resolve(unresolved), space.cases(ids), check_exact=True)
 
 
 def test_kernel_parameters_of_a_case():

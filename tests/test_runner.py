@@ -61,7 +61,8 @@ MIXED_SWEEP = {
     },
     "zip": {"payload.force": [0.0, 20.0], "payload.known": [False, True]},
 }
-# 6000 cases of the paper's 2 s motion: several seconds on one core, 60 parts of 100.
+# 12,000 cases of the paper's 2 s motion: several seconds on one core, 120 parts of 100 (the
+# kill tests start a second run while the first goes on: it must outlast a Python start-up).
 BIG = {
     "name": "big",
     "trajectory": {"start": [1.0, -0.35, 0.0], "end": [0.3, 0.6, 90.0], "duration": 2.0},
@@ -69,7 +70,7 @@ BIG = {
     "disturbance": {"time": 0.5, "force": [0.0, -10.0]},
     "sweep": {
         "grid": {
-            "damping.K": {"linspace": [0.0, 1.9, 60]},
+            "damping.K": {"linspace": [0.0, 1.9, 120]},
             "payload.force": {"linspace": [0.0, 40.0, 100]},
         }
     },
@@ -865,3 +866,59 @@ def test_a_case_table_runs_like_the_grid_of_the_same_cases(tmp_path):
     values["payload.force"] = [v + 1.0 for v in values["payload.force"]]
     with pytest.raises(runner.ConfigError, match="different config"):
         runner.run(CaseTable(grid.config, values, "table"), tmp_path / "table", jobs=1)
+
+
+# Every kind of case-table column: choices swept and sampled, a vector axis, the payload as a
+# mass, defaults resolved per case (the rotor inertia from a sampled J_m), samples.
+EVERY_KIND = {
+    "grid": {
+        "controller.law": ["impulse", "pid", "computed_torque"],
+        "payload.model": ["force", "mass"],
+        "damping.C": [[0.1, 0.2, 0.3], [0.0, 0.0, 0.0]],
+    },
+    "zip": {"trajectory.profile": ["quintic", "cubic"], "payload.known": [False, True]},
+    "sample": {
+        "method": "sobol",
+        "n": 4,
+        "seed": 0,
+        "params": {
+            "plant.mass1": {"uniform": [4.0, 5.0]},
+            "drive.rotor_inertia2": {"uniform": [0.0, 1e-3]},
+        },
+    },
+}
+
+
+class TablesOnly:
+    """A grid seen only through its case tables (DataFrames), as other case sources are."""
+
+    def __init__(self, space):
+        self.space = space
+
+    def __getattr__(self, name):
+        if name == "columns":  # run_chunk's array path is the grid's own
+            raise AttributeError(name)
+        return getattr(self.space, name)
+
+
+def test_run_chunk_gives_the_same_frame_from_a_grids_arrays_as_from_its_table(tmp_path):
+    from impulse_sweep.cases import pack
+
+    def kernel(blocks, metrics, codes):  # metrics that depend on every packed field
+        packed = np.concatenate(blocks, axis=0)
+        metrics[:] = np.sin(np.arange(1, len(packed) + 1) @ packed)[:, None]
+        codes[::3] = layout.STATUS_DIVERGED
+
+    space = space_of(
+        tmp_path, EVERY_KIND, controller={"kp": [100, 60, 10], "kd": [10, 6, 1], "omega": 10.0}
+    )
+    ids = np.array([0, 5, 17, 17, 3, space.n_cases - 1, 40], dtype=np.int64)
+    by_arrays = pack(space.columns(ids))
+    by_table = pack(space.cases(ids))
+    for a, b in zip(by_arrays, by_table, strict=True):
+        assert np.array_equal(a.view(np.uint64), b.view(np.uint64))
+    got = runner.run_chunk(space, ids, kernel).drop(columns="wall_time_s")
+    want = runner.run_chunk(TablesOnly(space), ids, kernel).drop(columns="wall_time_s")
+    assert got.dtypes.to_dict() == want.dtypes.to_dict()
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    assert (got["status"] == "diverged").sum() == 3 and got["law"].nunique() == 3
