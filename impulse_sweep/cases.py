@@ -242,10 +242,10 @@ class CaseSpace:
         return pd.DataFrame(self.columns(case_id, resolved))
 
     def columns(self, case_id: np.ndarray, resolved: bool = True) -> dict[str, Any]:
-        """The columns of `cases` as arrays, without the DataFrame: what the runner packs.
+        """The columns of `cases` as arrays (lists for a vector axis): what the runner packs.
 
-        Per chunk, pandas' per-column work costs more than the arrays themselves (tenths of a
-        millisecond per case for a chunk of a hundred), so the runner reads these directly.
+        Resolving, packing and framing through a DataFrame cost about 0.2 ms per case of an
+        80-case chunk (pandas' work per column and call), about the kernel's own time.
         """
         case_id = np.asarray(case_id, dtype=np.int64)
         columns: dict[str, Any] = {"case_id": case_id}

@@ -896,8 +896,6 @@ class TablesOnly:
         self.space = space
 
     def __getattr__(self, name):
-        if name == "columns":  # run_chunk's array path is the grid's own
-            raise AttributeError(name)
         return getattr(self.space, name)
 
 
