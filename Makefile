@@ -6,6 +6,9 @@ STAMP := $(VENV)/.installed-stamp
 # `make bench` also times this commit's engine against the current code, in the same run;
 # `make bench BASELINE=` (empty) leaves the comparison out.
 BASELINE ?= fbf5173
+# More options for bench/bench.py, e.g. `make bench BENCH_ARGS=--no-million` (skips the
+# 10^6-case sweep of issue 13's table, minutes) or BENCH_ARGS="--quick --json bench.json".
+BENCH_ARGS ?=
 
 .PHONY: install test lint paper smoke bench clean clean-cache
 
@@ -32,7 +35,7 @@ smoke: install
 	$(BIN)/impulse-sweep run configs/smoke.yaml --out results/smoke
 
 bench: install
-	$(BIN)/python bench/bench.py $(if $(BASELINE),--baseline $(BASELINE))
+	$(BIN)/python bench/bench.py $(if $(BASELINE),--baseline $(BASELINE)) $(BENCH_ARGS)
 
 clean-cache:
 	find impulse_sweep -name '*.nbi' -delete -o -name '*.nbc' -delete

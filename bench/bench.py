@@ -1,7 +1,7 @@
 """Benchmark of impulse-sweep (issue 5, section 1): the four groups of figures, on this machine.
 
     python bench/bench.py [--quick] [--repeat N] [--settle SECONDS] [--json FILE] [--jobs 2]
-                          [--baseline REV [--rounds 3]] [--pareto] [--optimize]
+                          [--baseline REV [--rounds 3]] [--no-million] [--pareto] [--optimize]
 
 1. ns per dynamics evaluation: `core.dynamics.joint_accelerations` (sin/cos of the link angles,
    M, h, g, tip-force load and the closed-form 3x3 solve) called from a jitted loop over 4,096
@@ -67,8 +67,27 @@
    figures use only public entry points, so the comparison holds while the engine changes:
    group 2's run_chunk figures, in one persistent `--worker` process per version
    (NUMBA_NUM_THREADS=1) that times `--rounds` x 40 calls (20 with --quick) on request; the
-   sweeps of group 3 (10,000 and 100,000 cases; 10,000 with --quick); and group 4's warm run.
-   The case and sweep configs are the working tree's, for both versions.
+   sweeps of group 3 (10,000 and 100,000 cases; 10,000 with --quick); issue 13's sweep of
+   100,000 cases over 4 sampling times (10,000 with --quick): configs/paper.yaml with a grid
+   simulation.sampling_time [0.0025, 0.005, 0.01, 0.02] x damping.K x payload.force, a quarter
+   of the cases per Ts; group 4's warm run; and the time spent compiling: in each round, for
+   each version, a cold `run configs/paper.yaml` on a fresh empty NUMBA_CACHE_DIR, then a warm
+   one on the cache it filled, the figure being the best cold minus the best warm. Sweeps of
+   100,000 cases or more get at most 2 rounds (each takes about a minute). The case and sweep
+   configs are the working tree's, for both versions.
+   Then the table "issue 13 targets" (figure | target | baseline | current | ratio or value |
+   verdict | busy cores), also in the JSON (`issue13`): the run_chunk row above (the paper
+   case, one thread, <= 0.6x; its kernel and case-table parts beside), the 4-Ts sweep
+   (<= 0.6x), the compile time (<= 1.0x); `-j 2` against `-j 1` of the current code on
+   sweep_config's grids of 20,000 and 100,000 cases (20,000 with --quick; per round -j 1 then
+   -j 2, best of each; >= 1.4x and >= 1.9x faster); 10^6 cases (a full run only, not with
+   --no-million: one run of sweep_config's grid, -j 2, after group 3): group 3's 10^4 and 10^5
+   wall times and it, with the marginal cost per case between each pair ("linear" when the
+   10^5 -> 10^6 one is at most 1.25x the 10^4 -> 10^5 one), its peak summed tree RSS (<= 1
+   GiB; PSS beside) and the parent's (the command's own process) peak RSS against the 10^4
+   run's: "streamed" when it grows by less than a quarter of the result table held whole
+   (rows x columns x 8 bytes, from the Parquet file's metadata); and group 6's two mix ratios
+   (<= 1.3). Without --baseline the baseline rows read n/a.
 7. The Pareto front and the best case at scale (`bench_pareto`, also alone with `--pareto`):
    10^6 random rows (uniform objectives rounded to 1e-4, so with ties; 1 % of them diverged,
    their metrics NaN). `results.pareto_mask` on the (n, 2) array of two objectives (the one
@@ -99,6 +118,10 @@ NUMBA_CACHE_DIR; the subprocesses of groups 3-4 use another one, empty before th
 group 4, which runs first and so warms it for group 3. The repository's __pycache__ is never
 read or written. A measurement during which numba wrote new cache files (it compiled) is
 flagged.
+
+Testing this script: IMPULSE_BENCH_SCALE=0.01 multiplies the case count of every sweep of
+groups 3 and 5 and the issue-13 rows (not the figures' meaning: only to check the script runs,
+quickly; the row names give the counts run).
 
 Background load: the machine may be shared. For each measurement the script records the CPU
 time used by other processes (system-wide busy time minus this script's and the command's) as
@@ -141,6 +164,10 @@ arm_constants_lanes = rigid_coefficients = accelerations_lanes = None  # the loc
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper.yaml"
 SWEEP_SIZES = (1_000, 10_000, 100_000)
+SAMPLING_TIMES = [0.0025, 0.005, 0.01, 0.02]  # issue 13's sweep over 4 sampling times
+SCALING_TARGETS = {20_000: 1.4, 100_000: 1.9}  # -j 2 against -j 1: at least this much faster
+MILLION = 1_000_000
+LONG_SWEEP, LONG_ROUNDS = 100_000, 2  # sweeps this long get at most LONG_ROUNDS rounds
 GiB = 1024**3
 MiB = 1024**2
 BUSY = 0.1  # background cores above which a measurement is flagged
@@ -151,6 +178,20 @@ TARGETS = {
     "sweep_100k_s": 40.0,
     "sweep_100k_rss_gib": 1.0,
 }
+
+
+def scaled(n: int, multiple: int = 1) -> int:
+    """n cases times IMPULSE_BENCH_SCALE (default 1; only for testing this script quickly), a
+    multiple of `multiple` and at least that."""
+    scale = float(os.environ.get("IMPULSE_BENCH_SCALE", "1"))
+    return max(multiple, round(n * scale / multiple) * multiple)
+
+
+def rounds_for(n: int, rounds: int) -> int:
+    """Rounds of an interleaved comparison of n-case sweeps: at most LONG_ROUNDS when long."""
+    return min(rounds, LONG_ROUNDS) if n >= scaled(LONG_SWEEP) else rounds
+
+
 PUBLIC_CASES = 80  # group 2 through run_chunk: the 20 Ts = 5 ms paper cases, 4 times
 NA = "n/a (internals changed)"
 # What an engine internal raises when it is gone or its signature or layout changed.
@@ -559,7 +600,7 @@ def bench_modes(rounds: int = 5) -> dict:
     work = {}
     for name, overrides in MODES.items():
         space = internal(lambda: load_space(  # noqa: B023
-            PAPER, [*overrides, "sweep.grid.simulation.sampling_time=[0.005]"]))  # noqa: B023
+            PAPER, [*overrides, "sweep.grid.simulation.sampling_time=[0.005]"]))  # noqa: B023  # fmt: skip
         blocks = None if space is None else internal(lambda: pack(space.table()))  # noqa: B023
         if blocks is None:
             out[name] = None
@@ -574,7 +615,7 @@ def bench_modes(rounds: int = 5) -> dict:
         for _ in range(rounds):
             for name, (tiled, metrics, status) in work.items():
                 t = internal(lambda: best_of(  # noqa: B023
-                    lambda: simulate_many(tiled, metrics, status), 3))  # noqa: B023
+                    lambda: simulate_many(tiled, metrics, status), 3))  # noqa: B023  # fmt: skip
                 if t is not None:
                     best[name] = min(best[name], t / tiled.sim.shape[1])
     for name, (_, _, status) in work.items():
@@ -613,9 +654,10 @@ class CommandFailed(RuntimeError):
 
 
 def measure(cmd: list[str], env: dict, log: Path) -> dict:
-    """Run cmd: wall time, peak tree RSS, PSS and process RSS (polled), CPU (wait4)."""
+    """Run cmd: wall time, peak tree RSS, PSS, process RSS and the command's own (the
+    parent's) RSS (polled), CPU (wait4)."""
     settle()
-    peak = {"rss": 0, "pss": 0, "proc": 0, "procs": 0}
+    peak = {"rss": 0, "pss": 0, "proc": 0, "procs": 0, "root": 0}
     stop = threading.Event()
     started = time.time()
     with Background() as bg, open(log, "w") as out:
@@ -644,6 +686,8 @@ def measure(cmd: list[str], env: dict, log: Path) -> dict:
                             info = p.memory_info()
                         rss += info.rss
                         peak["proc"] = max(peak["proc"], info.rss)
+                        if p is root:
+                            peak["root"] = max(peak["root"], info.rss)
                     except (psutil.NoSuchProcess, psutil.AccessDenied):
                         pass
                 peak["rss"] = max(peak["rss"], rss)
@@ -670,6 +714,7 @@ def measure(cmd: list[str], env: dict, log: Path) -> dict:
         "peak_tree_rss_bytes": peak["rss"],
         "peak_tree_pss_bytes": peak["pss"],
         "max_process_rss_bytes": peak["proc"],
+        "peak_parent_rss_bytes": peak["root"],
         "max_processes": peak["procs"],
         "background_cores": bg.cores,
         "numba_cache_writes": cache_writes(env, started),
@@ -705,18 +750,21 @@ def grid_shape(n: int) -> tuple[int, int]:
     return n // b, b
 
 
-def sweep_config(n: int, directory: Path) -> Path:
-    """configs/paper.yaml (Ts = 5 ms) with an n-case grid of damping.K x payload.force."""
+def sweep_config(n: int, directory: Path, sampling_times: list[float] | None = None) -> Path:
+    """configs/paper.yaml (Ts = 5 ms) with an n-case grid of damping.K x payload.force; with
+    sampling_times, simulation.sampling_time x a grid of n / len(sampling_times) cases."""
     raw = yaml.safe_load(PAPER.read_text())
-    n_k, n_force = grid_shape(n)
-    raw["name"] = f"bench{n}"
-    raw["sweep"] = {
-        "grid": {
-            "damping.K": {"linspace": [0.0, 1.9, n_k]},
-            "payload.force": {"linspace": [0.0, 40.0, n_force]},
-        }
-    }
-    path = directory / f"bench{n}.yaml"
+    grid: dict = {}
+    name = f"bench{n}"
+    if sampling_times:
+        grid["simulation.sampling_time"] = list(sampling_times)
+        name += f"-ts{len(sampling_times)}"
+    n_k, n_force = grid_shape(n // len(sampling_times or [0]))
+    grid["damping.K"] = {"linspace": [0.0, 1.9, n_k]}
+    grid["payload.force"] = {"linspace": [0.0, 40.0, n_force]}
+    raw["name"] = name
+    raw["sweep"] = {"grid": grid}
+    path = directory / f"{name}.yaml"
     path.write_text(yaml.safe_dump(raw, sort_keys=False))
     return path
 
@@ -820,12 +868,16 @@ def bench_mixes(rounds: int = 3) -> dict:
     for space in spaces.values():
         run_chunk(space, ids[:32])  # compile outside the timing
     best = dict.fromkeys(spaces, math.inf)
+    background = []
     for _ in range(rounds):
         for name, space in spaces.items():
             settle()
-            frame = run_chunk(space, ids)
+            with Background() as bg:
+                frame = run_chunk(space, ids)
+            background.append(bg.cores)
             best[name] = min(best[name], float(frame["wall_time_s"].iloc[0]))
     return {
+        "background_cores": max(background),
         "ms_per_case": {k: v * 1e3 for k, v in best.items()},
         "own_plant_over_one": best["every case its own plant"] / best["one plant"],
         "mixed_laws_over_one": best["all four laws mixed"] / best["one law (impulse)"],
@@ -929,24 +981,33 @@ def worker() -> int:
     return 0
 
 
-def figure(name: str, unit: str, runs: dict[str, list[dict]], key: str, scale: float) -> dict:
-    """One row of the comparison: the best (minimum) of each version's runs and their ratio."""
-    row: dict = {"figure": name, "unit": unit}
+def figure(
+    name: str, unit: str, runs: dict[str, list[dict]], key: str, scale: float, ident: str
+) -> dict:
+    """One row of the comparison: the best (minimum) of each version's runs and their ratio;
+    `ident` names the row for the issue-13 table."""
+    row: dict = {"id": ident, "figure": name, "unit": unit}
     for version, measured in runs.items():
         values = [r[key] * scale for r in measured]
         row[version] = min(values)
         row[f"{version}_runs"] = values
         row[f"{version}_numba_cache_writes"] = sum(r.get("numba_cache_writes", 0) for r in measured)
+    row["rounds"] = min(len(m) for m in runs.values())
     row["ratio"] = row["current"] / row["baseline"]
     row["background_cores_max"] = max(r["background_cores"] for m in runs.values() for r in m)
     return row
 
 
-def bench_baseline(work: Path, env: dict, sizes, jobs: int, rounds: int, calls: int) -> dict:
+def bench_baseline(
+    work: Path, env: dict, sizes, jobs: int, rounds: int, calls: int, ts_size: int
+) -> dict:
     """Groups 2-4's key figures for the baseline and the current snapshot, interleaved: in each
-    of `rounds` rounds the baseline, then the current code; each figure the best of its rounds.
-    Only public entry points are used (run_chunk, space.cases, the impulse-sweep command), so
-    the comparison holds while the engine's internals change."""
+    of `rounds` rounds the baseline, then the current code; each figure the best of its rounds
+    (sweeps of LONG_SWEEP cases or more: at most LONG_ROUNDS rounds). Also issue 13's sweep of
+    ts_size cases over 4 sampling times, and the cold paper run against the warm one on the
+    cold run's cache (the time spent compiling). Only public entry points are used (run_chunk,
+    space.cases, the impulse-sweep command), so the comparison holds while the engine's
+    internals change."""
     base_src = Path(os.environ["IMPULSE_BENCH_BASELINE"])
     current_src = Path(impulse_sweep.__file__).resolve().parent.parent
     rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p and Path(p) != current_src]
@@ -964,9 +1025,9 @@ def bench_baseline(work: Path, env: dict, sizes, jobs: int, rounds: int, calls: 
     shutil.rmtree(work / "cmp-warmup")
     runs: dict[str, dict[str, list[dict]]] = {}
 
-    def interleaved(key: str, one) -> None:
+    def interleaved(key: str, one, n_rounds: int = rounds) -> None:
         runs[key] = {"baseline": [], "current": []}
-        for i in range(rounds):
+        for i in range(n_rounds):
             for version in ("baseline", "current"):
                 runs[key][version].append(one(version, i))
 
@@ -979,6 +1040,12 @@ def bench_baseline(work: Path, env: dict, sizes, jobs: int, rounds: int, calls: 
         for w in workers.values():
             w.close()
 
+    def paper_run(out: Path, run_env: dict, log: Path) -> dict:
+        run = measure(paper_command(out), run_env, log)
+        run["status"] = statuses(out)
+        shutil.rmtree(out)
+        return run
+
     def command(cmd_of, name: str):
         def one(version: str, i: int) -> dict:
             out = work / f"cmp-{name}-{version}-{i}"
@@ -989,36 +1056,73 @@ def bench_baseline(work: Path, env: dict, sizes, jobs: int, rounds: int, calls: 
 
         return one
 
+    def sweep_command(config: Path):
+        return lambda out: [
+            command_path(), "run", str(config), "--out", str(out), "-j", str(jobs), "-q"
+        ]  # fmt: skip
+
     for n in sizes:
         config = sweep_config(n, work)
-        interleaved(f"sweep{n}", command(
-            lambda out, config=config: [
-                command_path(), "run", str(config), "--out", str(out), "-j", str(jobs), "-q"
-            ], f"sweep{n}"))  # fmt: skip
+        interleaved(f"sweep{n}", command(sweep_command(config), f"sweep{n}"), rounds_for(n, rounds))
+    config = sweep_config(ts_size, work, SAMPLING_TIMES)
+    interleaved("sweep_ts", command(sweep_command(config), "sweep-ts"), rounds_for(ts_size, rounds))
     interleaved("paper", command(paper_command, "paper"))
+    # The time spent compiling: in each round and for each version, a cold run on a fresh,
+    # empty numba cache, then a warm run on the cache it filled.
+    runs["cold"], runs["warm"] = {"baseline": [], "current": []}, {"baseline": [], "current": []}
+    for i in range(rounds):
+        for version in ("baseline", "current"):
+            cache = work / f"cmp-cold-cache-{version}-{i}"
+            assert not cache.exists(), "the numba cache of a cold run must be empty"
+            cold_env = dict(envs[version], NUMBA_CACHE_DIR=str(cache))
+            for kind in ("cold", "warm"):
+                name = f"cmp-{kind}-{version}-{i}"
+                run = paper_run(work / name, cold_env, work / f"{name}.log")
+                runs[kind][version].append(run)
+            shutil.rmtree(cache)
 
     rows = [
         figure("paper case through run_chunk, all included", "ms/case", runs["case"],
-               "run_chunk_s_per_case", 1e3),
+               "run_chunk_s_per_case", 1e3, "case"),
         figure("  of which the kernel: run_chunk's wall_time_s", "ms/case", runs["case"],
-               "kernel_s_per_case", 1e3),
+               "kernel_s_per_case", 1e3, "case_kernel"),
         figure("  the case table alone: space.cases", "ms/case", runs["case"],
-               "case_table_s_per_case", 1e3),
+               "case_table_s_per_case", 1e3, "case_table"),
     ]  # fmt: skip
     rows += [
         figure(f"sweep of {n:,} cases, impulse-sweep run -j {jobs}", "s", runs[f"sweep{n}"],
-               "wall_s", 1.0)
+               "wall_s", 1.0, f"sweep{n}")
         for n in sizes
     ]  # fmt: skip
+    rows.append(figure(
+        f"sweep of {ts_size:,} cases over 4 sampling times (2.5, 5, 10, 20 ms), "
+        f"impulse-sweep run -j {jobs}", "s", runs["sweep_ts"], "wall_s", 1.0, "sweep_ts",
+    ))  # fmt: skip
     rows.append(
-        figure("impulse-sweep run configs/paper.yaml, warm", "s", runs["paper"], "wall_s", 1.0)
-    )
+        figure("impulse-sweep run configs/paper.yaml, warm", "s", runs["paper"], "wall_s", 1.0,
+               "paper")
+    )  # fmt: skip
+    cold = figure("impulse-sweep run configs/paper.yaml, cold (an empty numba cache)", "s",
+                  runs["cold"], "wall_s", 1.0, "cold")  # fmt: skip
+    cold["compiles"] = True  # its cache writes are the point, not a flag
+    warm = figure("  warm, on the cache the cold run filled", "s", runs["warm"], "wall_s", 1.0,
+                  "warm_after_cold")  # fmt: skip
+    compiling = {
+        "id": "compile", "figure": "  time spent compiling: best cold - best warm", "unit": "s",
+        "rounds": cold["rounds"],
+        "background_cores_max": max(cold["background_cores_max"], warm["background_cores_max"]),
+    }  # fmt: skip
+    for version in ("baseline", "current"):
+        compiling[version] = cold[version] - warm[version]
+        compiling[f"{version}_numba_cache_writes"] = 0
+    compiling["ratio"] = compiling["current"] / compiling["baseline"]
+    rows += [cold, warm, compiling]
     not_ok = {
         f"{key} {version}": r["status"]
         for key, by_version in runs.items()
         for version, measured in by_version.items()
         for r in measured
-        if set(r["status"]) != {"ok"}
+        if set(r.get("status", {"ok": 0})) != {"ok"}
     }
     return {
         "rev": os.environ["IMPULSE_BENCH_BASELINE_REV"],
@@ -1043,6 +1147,8 @@ def baseline_markdown(b: dict, current: str) -> str:
         digits = 3 if r["unit"] == "ms/case" else 2
         name = r["figure"].strip()
         name = ("- " + name) if r["figure"].startswith("  ") else name
+        if r["rounds"] < b["rounds"]:
+            name += f", best of {r['rounds']}"
         lines.append(
             f"| {name} ({r['unit']}) | {r['baseline']:.{digits}f} | {r['current']:.{digits}f} "
             f"| {r['ratio']:.3f} | {r['background_cores_max']:.2f} |"
@@ -1054,10 +1160,12 @@ def baseline_markdown(b: dict, current: str) -> str:
     if busy > BUSY:
         lines.append(f"\n! machine busy: other processes used up to {busy:.2f} cores meanwhile")
     compiled = sum(
-        r["baseline_numba_cache_writes"] + r["current_numba_cache_writes"] for r in b["rows"]
+        r["baseline_numba_cache_writes"] + r["current_numba_cache_writes"]
+        for r in b["rows"]
+        if not r.get("compiles")
     )
     if compiled:
-        lines.append(f"\n! numba wrote {compiled} cache files during timed runs: it compiled")
+        lines.append(f"\n! numba wrote {compiled} cache files during timed warm runs: it compiled")
     for what, status in b["not_all_ok"].items():
         lines.append(f"\n! {what}: status {status} (not all ok)")
     return "\n".join(lines) + "\n"
@@ -1069,6 +1177,199 @@ def print_baseline(b: dict, current: str) -> None:
         f"5. against baseline {rev}, interleaved (baseline, current, ...), best of {b['rounds']}"
     )
     print(f"{title}\n{'-' * len(title)}\n\n{b['markdown']}", flush=True)
+
+
+# ------------------------------------------------------------------ issue 13's targets
+
+
+def sweep_run(config: Path, jobs: int, env: dict, work: Path, name: str, keep=False) -> dict:
+    """One `impulse-sweep run CONFIG -j jobs -q`, measured; its output removed unless keep."""
+    out = work / f"out-{name}"
+    cmd = [command_path(), "run", str(config), "--out", str(out), "-j", str(jobs), "-q"]
+    run = measure(cmd, env, work / f"{name}.log")
+    run["status"] = statuses(out)
+    if keep:
+        run["out"] = str(out)
+    else:
+        shutil.rmtree(out)
+    return run
+
+
+def bench_scaling(work: Path, env: dict, sizes, jobs: int, rounds: int) -> dict:
+    """Issue 13's `-j jobs` against `-j 1` of the current code, on sweep_config's Ts = 5 ms
+    grids of each size in `sizes` (logical size -> scaled size): per round -j 1 then -j jobs,
+    rounds_for(n) rounds, the best of each; the speed-up is best -j 1 / best -j jobs."""
+    out = {}
+    for logical, n in sizes.items():
+        config = sweep_config(n, work)
+        runs: dict[str, list[dict]] = {"j1": [], "jn": []}
+        for i in range(rounds_for(n, rounds)):
+            runs["j1"].append(sweep_run(config, 1, env, work, f"scaling{n}-j1-{i}"))
+            runs["jn"].append(sweep_run(config, jobs, env, work, f"scaling{n}-j{jobs}-{i}"))
+        j1, jn = (min(r["wall_s"] for r in runs[k]) for k in ("j1", "jn"))
+        out[n] = {
+            "n_cases": n, "target_n_cases": logical, "jobs": jobs, "rounds": len(runs["j1"]),
+            "rounds_requested": rounds,
+            "j1_wall_s": j1, "jn_wall_s": jn, "speedup": j1 / jn,
+            "target_speedup": SCALING_TARGETS[logical],
+            "j1_runs_wall_s": [r["wall_s"] for r in runs["j1"]],
+            "jn_runs_wall_s": [r["wall_s"] for r in runs["jn"]],
+            "status": [r["status"] for v in runs.values() for r in v],
+            "numba_cache_writes": sum(r["numba_cache_writes"] for v in runs.values() for r in v),
+            "background_cores_max": max(r["background_cores"] for v in runs.values() for r in v),
+        }  # fmt: skip
+    return out
+
+
+def bench_million(work: Path, env: dict, jobs: int) -> dict:
+    """Issue 13's 10^6 cases: sweep_config's Ts = 5 ms grid of MILLION (scaled) cases, one run
+    of `impulse-sweep run -j jobs`; the peaks of the tree's and the parent's RSS, and the
+    Parquet file's shape (from its metadata) for the size of the table held whole."""
+    n = scaled(MILLION)
+    run = sweep_run(sweep_config(n, work), jobs, env, work, f"million{n}", keep=True)
+    out = Path(run.pop("out"))
+    meta = pq.ParquetFile(out / "cases.parquet").metadata
+    run.update({
+        "n_cases": n, "jobs": jobs, "parquet_rows": meta.num_rows,
+        "parquet_columns": meta.num_columns, "parquet_row_groups": meta.num_row_groups,
+        "parquet_bytes": (out / "cases.parquet").stat().st_size,
+        "table_bytes_8_per_cell": meta.num_rows * meta.num_columns * 8,
+    })  # fmt: skip
+    shutil.rmtree(out)
+    return run
+
+
+def ts_size(quick: bool) -> int:
+    """Cases of issue 13's sweep over 4 sampling times: 100,000 (--quick: 10,000), scaled."""
+    return scaled(10_000 if quick else 100_000, len(SAMPLING_TIMES))
+
+
+STREAMED = 0.25  # the parent's RSS may grow by at most this share of the table held whole
+LINEAR = 1.25  # the 10^5 -> 10^6 marginal cost per case may be at most this times 10^4 -> 10^5
+
+
+def issue13_rows(
+    b: dict | None,
+    scaling: dict,
+    sweeps: dict,
+    million: dict | str,
+    mixes: dict,
+    quick: bool,
+    jobs: int,
+) -> list[dict]:
+    """The rows of issue 13's table, from groups 3, 5 and 6 and the two measurements above:
+    figure, target, baseline, current, value (a ratio or a value), verdict, busy cores."""
+    rows: list[dict] = []
+
+    def row(figure, target, baseline, current, value, met, busy, **numbers) -> None:
+        verdict = {True: "met", False: "missed", None: ""}.get(met, met)
+        rows.append({
+            "figure": figure, "target": target, "baseline": baseline, "current": current,
+            "value": value, "verdict": verdict, "busy_cores": busy, **numbers,
+        })  # fmt: skip
+
+    by_id = {r["id"]: r for r in b["rows"]} if b else {}
+    no_base = "n/a (no baseline)" if b is None else ""
+
+    def compared(ident, figure, target, limit, digits, unit):
+        r = by_id.get(ident)
+        if r is None:
+            row(figure, target, no_base, "", "", no_base or None, None)
+            return
+        rounds = f", best of {r['rounds']}" if r["rounds"] < b["rounds"] else ""
+        row(f"{figure}{rounds}", target, f"{r['baseline']:.{digits}f} {unit}",
+            f"{r['current']:.{digits}f} {unit}", f"{r['ratio']:.3f}x",
+            None if limit is None else r["ratio"] <= limit, r["background_cores_max"],
+            ratio=r["ratio"])  # fmt: skip
+
+    compared("case", "paper case, `run -j 1`, per case: run_chunk all included, one thread",
+             "<= 0.6x baseline", 0.6, 3, "ms")  # fmt: skip
+    compared("case_kernel", "- of which the kernel (run_chunk's wall_time_s)", "", None, 3, "ms")
+    compared("case_table", "- the case table alone (space.cases)", "", None, 3, "ms")
+    n_ts = ts_size(quick)
+    name = f"{n_ts:,} cases over 4 sampling times (2.5, 5, 10, 20 ms)"
+    if quick:
+        name += " (--quick: not 100,000)"
+    compared("sweep_ts", f"{name}, `run -j {jobs}`, wall", "<= 0.6x baseline", 0.6, 2, "s")
+    for s in scaling.values():
+        row(f"`-j {s['jobs']}` against `-j 1`, {s['n_cases']:,} cases (Ts 5 ms)"
+            + (f", best of {s['rounds']}" if s["rounds"] < s["rounds_requested"] else ""),
+            f">= {s['target_speedup']}x faster", "-",
+            f"-j 1 {s['j1_wall_s']:.2f} s, -j {s['jobs']} {s['jn_wall_s']:.2f} s",
+            f"{s['speedup']:.2f}x faster", s["speedup"] >= s["target_speedup"],
+            s["background_cores_max"], speedup=s["speedup"])  # fmt: skip
+    if isinstance(million, str):
+        row(f"{scaled(MILLION):,} cases, `run -j {jobs}`",
+            "linear from 10^4 on, <= 1 GiB summed RSS, the Parquet file streamed", "-", million,
+            "", "", None)  # fmt: skip
+    else:
+        by_n = {r["n_cases"]: r for r in sweeps["runs"]}
+        points = [by_n.get(scaled(10_000)), by_n.get(scaled(100_000)), million]
+        if None in points:
+            row(f"{million['n_cases']:,} cases, `run -j {jobs}`: wall", "linear from 10^4 on",
+                "-", f"{million['wall_s']:.1f} s", "group 3 lacks 10^4 or 10^5", "",
+                None)  # fmt: skip
+        else:
+            n = [p["n_cases"] for p in points]
+            t = [p["wall_s"] for p in points]
+            m1 = (t[1] - t[0]) / (n[1] - n[0]) * 1e6
+            m2 = (t[2] - t[1]) / (n[2] - n[1]) * 1e6
+            busy = max(p["background_cores"] for p in points)
+            row(f"{n[0]:,} / {n[1]:,} / {n[2]:,} cases, `run -j {jobs}`: wall, and the "
+                "marginal cost per case between them",
+                f"linear: the 2nd marginal <= {LINEAR}x the 1st", "-",
+                f"{t[0]:.2f} / {t[1]:.2f} / {t[2]:.1f} s",
+                f"{m1:.0f} -> {m2:.0f} us/case ({m2 / m1:.2f}x)",
+                "met (linear)" if m2 <= LINEAR * m1 else "missed (not linear)", busy,
+                marginal_us_per_case=[m1, m2])  # fmt: skip
+        rss, pss = million["peak_tree_rss_bytes"], million["peak_tree_pss_bytes"]
+        row(f"- {million['n_cases']:,} cases: peak summed RSS of the tree (PSS beside)",
+            "<= 1 GiB", "-", f"{rss / GiB:.2f} GiB (PSS {pss / GiB:.2f} GiB)",
+            f"{rss / GiB:.2f} GiB", rss <= GiB, million["background_cores"])  # fmt: skip
+        small = points[0]
+        if small is not None:
+            grow = million["peak_parent_rss_bytes"] - small["peak_parent_rss_bytes"]
+            whole = million["table_bytes_8_per_cell"]
+            row(f"- the Parquet file streamed: the parent's peak RSS at {small['n_cases']:,} "
+                f"-> {million['n_cases']:,} cases", f"grows by < {STREAMED:g} of the table "
+                "held whole (rows x columns x 8 B)", "-",
+                f"{small['peak_parent_rss_bytes'] / MiB:.0f} -> "
+                f"{million['peak_parent_rss_bytes'] / MiB:.0f} MiB",
+                f"{grow / MiB:+.0f} MiB of {whole / MiB:.0f} MiB ({grow / whole:.2f})",
+                grow < STREAMED * whole, million["background_cores"])  # fmt: skip
+    for figure, one, mixed, key in (
+        ("a sweep mixing all 4 controller laws, against one law (impulse)", "one law (impulse)",
+         "all four laws mixed", "mixed_laws_over_one"),
+        ("every case its own plant, against one plant", "one plant", "every case its own plant",
+         "own_plant_over_one"),
+    ):  # fmt: skip
+        ms = mixes["ms_per_case"]
+        row(f"{figure}: kernel per case, {MIX_CASES:,} cases", "<= 1.3x", "-",
+            f"{ms[mixed]:.4f} vs {ms[one]:.4f} ms", f"{mixes[key]:.3f}x", mixes[key] <= 1.3,
+            mixes.get("background_cores"), ratio=mixes[key])  # fmt: skip
+    compared("compile", "first `make paper`: time spent compiling, cold - warm "
+             "`run configs/paper.yaml`", "<= 1.0x baseline", 1.0, 2, "s")  # fmt: skip
+    return rows
+
+
+def issue13_markdown(rows: list[dict], base: str, current: str) -> str:
+    lines = [
+        f"| figure | target | baseline {base} | current {current} | ratio or value | verdict "
+        "| busy cores |",
+        "| --- | --- | ---: | ---: | ---: | --- | ---: |",
+    ]
+    for r in rows:
+        busy = "" if r["busy_cores"] is None else f"{r['busy_cores']:.2f}"
+        lines.append(
+            f"| {r['figure']} | {r['target']} | {r['baseline']} | {r['current']} | {r['value']} "
+            f"| {r['verdict']} | {busy} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def print_issue13(markdown: str) -> None:
+    title = "issue 13 targets"
+    print(f"{title}\n{'-' * len(title)}\n\n{markdown}", flush=True)
 
 
 # ------------------------------------------------------------------ report
@@ -1407,7 +1708,14 @@ class _Done(Exception):
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="skip the 100,000-case sweep")
+    parser.add_argument(
+        "--quick", action="store_true",
+        help="skip the 100,000- and 10^6-case sweeps (issue 13's over 4 Ts: 10,000 cases)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--no-million", action="store_true",
+        help="skip issue 13's 10^6-case sweep (minutes) in a full run",
+    )  # fmt: skip
     parser.add_argument("--json", type=Path, help="also write the numbers to this JSON file")
     parser.add_argument("--jobs", type=int, default=2, help="workers for the sweeps [2]")
     parser.add_argument("--repeat", type=int, default=1, help="runs per sweep and cold run [1]")
@@ -1474,11 +1782,18 @@ def main(argv: list[str] | None = None) -> int:
         env = dict(os.environ)
         # Cold paper runs first: the last one's fresh cache serves the sweeps and warm runs.
         cold = bench_paper_cold(work, env, args.repeat)
-        sizes = SWEEP_SIZES[:2] if args.quick else SWEEP_SIZES
+        sizes = [scaled(n) for n in (SWEEP_SIZES[:2] if args.quick else SWEEP_SIZES)]
         case = results["case"]
         case_ms = case["ms_per_paper_case_jit"] or case["ms_per_paper_case_run_chunk_kernel"]
         results["sweeps"] = bench_sweeps(sizes, work, env, args.jobs, args.repeat, case_ms / 1e3)
         print_sweeps(results["sweeps"])
+        if args.quick or args.no_million:
+            million = f"skipped ({'--quick' if args.quick else '--no-million'})"
+        else:
+            million = bench_million(work, env, args.jobs)
+            print(f"issue 13: {million['n_cases']:,} cases, run -j {args.jobs}: "
+                  f"{million['wall_s']:.1f} s\n", flush=True)  # fmt: skip
+        results["million"] = million
         results["paper"] = {"cold": cold, "warm": bench_paper_warm(work, env)}
         print_paper(results["paper"])
         results["mixes"] = bench_mixes()
@@ -1487,18 +1802,34 @@ def main(argv: list[str] | None = None) -> int:
         print_pareto(results["pareto"])
         results["optimize"] = bench_optimize()
         print_optimize(results["optimize"])
+        b = None
         if args.baseline:
-            compared = (10_000,) if args.quick else SWEEP_SIZES[1:]
+            compared = [scaled(n) for n in ((10_000,) if args.quick else SWEEP_SIZES[1:])]
             calls = 20 if args.quick else 40
             try:
-                b = bench_baseline(work, env, compared, args.jobs, args.rounds, calls)
+                b = bench_baseline(
+                    work, env, compared, args.jobs, args.rounds, calls, ts_size(args.quick)
+                )
             except CommandFailed as error:  # e.g. the baseline refuses today's configs
                 results["baseline"] = {"rev": args.baseline, "error": str(error)}
                 print(f"5. against baseline {args.baseline}: failed\n{error}", flush=True)
+                b = None
             else:
                 b["markdown"] = baseline_markdown(b, m["commit"])
                 results["baseline"] = b
                 print_baseline(b, m["commit"])
+        targets = {n: scaled(n) for n in SCALING_TARGETS if not (args.quick and n > 20_000)}
+        scaling = bench_scaling(work, env, targets, args.jobs, args.rounds)
+        rows = issue13_rows(
+            b, scaling, results["sweeps"], million, results["mixes"], args.quick, args.jobs
+        )
+        base = b["baseline_commit"] if b else (args.baseline or "(none)")
+        results["issue13"] = {
+            "scaling": {str(k): v for k, v in scaling.items()},
+            "rows": rows,
+            "markdown": issue13_markdown(rows, base, m["commit"]),
+        }
+        print_issue13(results["issue13"]["markdown"])
     except _Done:
         pass
     except CommandFailed as error:
