@@ -1296,7 +1296,7 @@ def issue13_rows(
             + (f", best of {s['rounds']}" if s["rounds"] < s["rounds_requested"] else ""),
             f">= {s['target_speedup']}x faster", "-",
             f"-j 1 {s['j1_wall_s']:.2f} s, -j {s['jobs']} {s['jn_wall_s']:.2f} s",
-            f"{s['speedup']:.2f}x faster", s["speedup"] >= s["target_speedup"],
+            f"{s['speedup']:.2f}x (-j 1 / -j {s['jobs']})", s["speedup"] >= s["target_speedup"],
             s["background_cores_max"], speedup=s["speedup"])  # fmt: skip
     if isinstance(million, str):
         row(f"{scaled(MILLION):,} cases, `run -j {jobs}`",
@@ -1364,6 +1364,12 @@ def issue13_markdown(rows: list[dict], base: str, current: str) -> str:
             f"| {r['figure']} | {r['target']} | {r['baseline']} | {r['current']} | {r['value']} "
             f"| {r['verdict']} | {busy} |"
         )
+    lines.append(
+        "\nbusy cores: the most that other processes kept busy during any one run of the row"
+    )
+    busy = max((r["busy_cores"] for r in rows if r["busy_cores"] is not None), default=0.0)
+    if busy > BUSY:
+        lines.append(f"\n! machine busy: other processes used up to {busy:.2f} cores meanwhile")
     return "\n".join(lines) + "\n"
 
 
