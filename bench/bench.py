@@ -75,9 +75,10 @@
    one on the cache it filled, the figure being the best cold minus the best warm. Sweeps of
    100,000 cases or more get at most 2 rounds (each takes about a minute). The case and sweep
    configs are the working tree's, for both versions.
-   Then the table "issue 13 targets" (figure | target | baseline | current | ratio or value |
-   verdict | busy cores), also in the JSON (`issue13`): the run_chunk row above (the paper
-   case, one thread, <= 0.6x; its kernel and case-table parts beside), the 4-Ts sweep
+   Then (with or without --baseline) the table "issue 13 targets" (figure | target | baseline
+   | current | ratio or value | verdict | busy cores), also in the JSON (`issue13`): the
+   run_chunk row above (the paper case, one thread, <= 0.6x; its kernel and case-table parts
+   beside), the 4-Ts sweep
    (<= 0.6x), the compile time (<= 1.0x); `-j 2` against `-j 1` of the current code on
    sweep_config's grids of 20,000 and 100,000 cases (20,000 with --quick; per round -j 1 then
    -j 2, best of each; >= 1.4x and >= 1.9x faster); 10^6 cases (a full run only, not with
