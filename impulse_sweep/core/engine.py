@@ -19,24 +19,30 @@ from collections import namedtuple
 import numpy as np
 
 from .dynamics import (
+    C12,
+    C13,
+    C23,
+    D11,
+    D22,
+    D33,
     N_COEFFICIENTS,
     N_CONSTANTS,
     absolute_inertia,
     arm_constants_lanes,
     geared_impulse_response,
-    impulse_response,
     inverse_dynamics,
     link_trig,
     rigid_coefficients,
+    solve_symmetric,
 )
 from .jit import jit, jit_inline
 from .kinematics import desired_state, tip_pose
 from .laws import (
-    computed_torque_law,
-    drive_feedforward,
-    feedforward,
-    impulse_law,
-    pid_law,
+    computed_torque_lanes,
+    drive_feedforward_lanes,
+    feedback_lanes,
+    feedforward_lanes,
+    known_payload,
     voltage_command,
 )
 from .layout import (
@@ -66,6 +72,7 @@ from .layout import (
     LENGTH,
     MAX_STATE,
     N_DESIRED,
+    N_METRICS,
     N_SAMPLES,
     N_SUB,
     N_TRAJECTORY_COLUMNS,
@@ -121,17 +128,21 @@ from .plants import (
     variant_of,
     variants,
 )
+from .trig import sincos
 
 # Cases advanced in lockstep. 16 doubles fill four AVX2 or two AVX-512 registers twice over;
 # fewer lanes leave LLVM's vectorized loop too short to pay for itself (docs/performance.md).
 LANES = 16
 
 # What a block of n lanes works in: the plant state S (q1..3, qd1..3, and the variant's
-# further rows, up to MAX_STATE), the controller's memory, and scratch (desired states, arm
-# and drive constants, RK4 inputs, stages and derivatives).
+# further rows, up to MAX_STATE), the controller's memory, the desired states (field, lane)
+# and one lane's (`one`), the metrics' running sums (metric, lane), the controller's
+# feedforward, feedback, rate jumps and effort (joint, lane), and scratch (arm and drive
+# constants, RK4 inputs, stages and derivatives).
 Workspace = namedtuple(
     "Workspace",
-    "state control desired model_k plant_k plant_p damping inputs stage derivs drive_k",
+    "state control desired one sums ff feedback jump effort "
+    "model_k plant_k plant_p damping inputs stage derivs drive_k",
 )
 # What the drive's variants work in besides: the coefficients of their lane loops and the
 # loops' scratch rows (the springs' and motors' torques, the currents, the links' inputs).
@@ -147,7 +158,13 @@ def workspace(n):
     return Workspace(
         np.empty((MAX_STATE, n)),
         np.empty((CONTROL_STATE, n)),
-        np.empty((n, N_DESIRED)),
+        np.empty((N_DESIRED, n)),
+        np.empty(N_DESIRED),
+        np.empty((N_METRICS, n)),
+        np.empty((3, n)),
+        np.empty((3, n)),
+        np.empty((3, n)),
+        np.empty((3, n)),
         np.empty((n, N_CONSTANTS)),
         np.empty((n, N_CONSTANTS)),
         np.empty((N_COEFFICIENTS, n)),
@@ -207,6 +224,11 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
     recorded into it. A lane whose state is not finite, or whose joint or rotor rate exceeds
     DIVERGENCE_RATE, after a sampling interval is STATUS_DIVERGED and its metrics NaN. Lanes
     never mix: each is computed with the same operations as it would be alone.
+
+    Every step of a sampling instant is a loop over the lanes (field-major arrays), like the
+    RK4 step's, so LLVM vectorizes it across cases; what every lane shares (the desired motion,
+    the feedforward of a shared model, the desired momentum in a shared plant) is computed
+    once per block: the same inputs give the same bits.
     """
     n = b.sim.shape[1]
     n_samples = int(b.sim[N_SAMPLES, 0])
@@ -226,7 +248,7 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
             add_rotor_inertia(drive.coefficients, w.plant_p)
     ts = b.sim[SAMPLING_TIME].copy()
     h = ts / n_sub
-    S, C, E = w.state, w.damping, w.inputs
+    S, C, E, D, sums = w.state, w.damping, w.inputs, w.desired, w.sums
     for j in range(3):
         for i in range(n):
             C[j, i] = b.loads[DAMPING + j, i]
@@ -237,63 +259,59 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
             E[j, i] = 0.0
     alive = np.ones(n, dtype=np.bool_)
     same_path = _same_path(b)
-    for i in range(n):
-        desired_state(b.task, b.model, i, 0.0, w.desired[i])
-        for j in range(RIGID_STATE):
-            S[j, i] = w.desired[i, DESIRED_Q + j]
-        if drive is not None:
+    shared_ff = same_path and _same_model(w.model_k, b.loads)
+    shared_momentum = same_path and _same_rows(w.plant_k)
+    computed_torque = _any_law(b.law, LAW_COMPUTED_TORQUE)
+    jumps = _any_jump(b.law)
+    # An instant impulse jumps the links' rates, or with flexible joints the rotors' (eq. 20).
+    jumped = THETA_DOT if variant >= PLANT_FLEXIBLE else 3
+    _desired_lanes(b.task, b.model, 0, ts, same_path, w.one, D)
+    for j in range(RIGID_STATE):
+        for i in range(n):
+            S[j, i] = D[DESIRED_Q + j, i]
+    if drive is not None:
+        for i in range(n):
             _start_drive(variant, w.plant_k[i], w.drive_k[i], b.loads, i, S)
     for j in range(w.control.shape[0]):  # held command and PID error sums start at 0
         for i in range(n):
             w.control[j, i] = 0.0
-    metrics[:] = 0.0
+    sums[:] = 0.0
     status[:] = STATUS_OK
 
     for step in range(n_samples + 1):
-        for i in range(n):
-            d = w.desired[i]
-            if i > 0 and same_path:  # the same inputs give the same bits: compute once
-                for j in range(N_DESIRED):
-                    d[j] = w.desired[0, j]
-            else:
-                desired_state(b.task, b.model, i, step * ts[i], d)
-            _track(b.plant, i, d, S, metrics[i])
+        if step > 0:
+            _desired_lanes(b.task, b.model, step, ts, same_path, w.one, D)
+        _track_lanes(b.plant, D, S, sums)
         if record:
-            _record_state(trajectory[step], step * ts[0], b.plant, w.desired[0], S)
+            _record_state(trajectory[step], step * ts[0], b.plant, D, S)
             _record_drive_state(trajectory[step], variant, w.drive_k[0], S)
         if step == n_samples:
             break
-        d = w.desired[0]
-        trig = link_trig(d[DESIRED_Q], d[DESIRED_Q + 1], d[DESIRED_Q + 2])
-        for i in range(n):
-            d = w.desired[i]
-            if i > 0 and not same_path:  # the same desired angles give the same bits
-                trig = link_trig(d[DESIRED_Q], d[DESIRED_Q + 1], d[DESIRED_Q + 2])
-            ff1, ff2, ff3 = feedforward(w.model_k[i], b.loads, i, d)
-            if drive is not None:  # the drive's rotors and friction
-                ff1, ff2, ff3 = drive_feedforward(w.drive_k[i], d, ff1, ff2, ff3)
-            if b.law[LAW, i] == LAW_IMPULSE:
-                j1, j2, j3 = impulse_law(b.law, i, d, S)
-                if drive is None:
-                    _apply(b.law, i, w.plant_k[i], ff1, ff2, ff3, j1, j2, j3, ts[i], S, w.control)
-                else:
-                    _apply_drive(b.law, i, variant, w.plant_k[i], w.drive_k[i], ff1, ff2, ff3,
-                                 j1, j2, j3, ts[i], S, w.control)  # fmt: skip
+        feedforward_lanes(w.model_k, b.loads, D, shared_ff, w.ff)
+        if drive is not None:  # the drive's rotors and friction
+            drive_feedforward_lanes(w.drive_k, D, w.ff)
+        feedback_lanes(b.law, D, S, w.control, ts, w.feedback)
+        if computed_torque:
+            computed_torque_lanes(w.model_k, w.drive_k, b.law, b.loads, D, S, w.feedback)
+        if jumps:
+            if drive is None or variant == PLANT_RIGID:
+                _rate_jumps(w.plant_p, w.feedback, S, w.jump)
             else:
-                j1, j2, j3 = _torque_law(b.law, b.loads, w.model_k[i], w.drive_k[i], i, d,
-                                         ff1, ff2, ff3, ts[i], S, w.control)  # fmt: skip
+                _drive_jumps(variant, w.plant_k, w.drive_k, w.feedback, S, w.jump)
+        _act_lanes(b.law, w.ff, w.feedback, w.jump, jumped, ts, S, w.control, w.effort)
+        if drive is not None:
+            if dc:
+                for i in range(n):
+                    _command_voltage(w.drive_k[i], S, w.control, i, variant)
+        _add_effort_lanes(w.ff, w.effort, ts, sums)
+        _add_momentum_lanes(w.plant_k, D, shared_momentum, sums)
+        if record:
+            row = trajectory[step]
+            for j in range(3):
+                row[TR_TAU_FF + j], row[TR_IMPULSE + j] = w.ff[j, 0], w.effort[j, 0]
             if drive is not None:
                 if dc:
-                    _command_voltage(w.drive_k[i], S, w.control, i, variant)
-            _add_effort(metrics[i], ff1, ff2, ff3, j1, j2, j3, ts[i])
-            _add_momentum(metrics[i], w.plant_k[i], d, trig)
-            if record and i == 0:
-                row = trajectory[step]
-                row[TR_TAU_FF], row[TR_TAU_FF + 1], row[TR_TAU_FF + 2] = ff1, ff2, ff3
-                row[TR_IMPULSE], row[TR_IMPULSE + 1], row[TR_IMPULSE + 2] = j1, j2, j3
-                if drive is not None:
-                    if dc:
-                        _record_voltage(row, variant, w.drive_k[0], S, w.control)
+                    _record_voltage(row, variant, w.drive_k[0], S, w.control)
         for sub in range(n_sub):
             if drive is None:
                 _plant_inputs(b.loads, step * n_sub + sub, w.control, E)
@@ -307,13 +325,13 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
                 else:
                     _drive_inputs(b.loads, step * n_sub + sub, w.control, E)
                 if dc:
-                    _track_currents(variant, w.drive_k, S, E, metrics)
+                    _track_currents(variant, w.drive_k, S, E, sums)
                 rk4_drive_lanes(
                     variant, w.plant_p, drive.coefficients, S, E, C, h, w.stage, w.derivs,
                     drive.spring, drive.current, drive.motor, drive.link,
                 )  # fmt: skip
                 if dc:
-                    _track_currents(variant, w.drive_k, S, E, metrics)
+                    _track_currents(variant, w.drive_k, S, E, sums)
         for i in range(n):
             if alive[i] and not _bounded(S, i, m, variant >= PLANT_FLEXIBLE):
                 alive[i] = False
@@ -324,12 +342,171 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
             break
 
     for i in range(n):
+        for f in range(metrics.shape[1]):
+            metrics[i, f] = sums[f, i]
         if dc:
             metrics[i, ELECTRICAL_ENERGY] = S[current_row(variant) + 3, i]
         else:
             for j in range(4):  # peak currents and electrical energy: none without a motor
                 metrics[i, PEAK_CURRENT + j] = np.nan
         _finish(metrics[i], n_samples, alive[i])
+
+
+@jit_inline
+def _desired_lanes(task, model, step, ts, same_path, one, D):
+    """D (N_DESIRED, n): each lane's desired state at t_k = step Ts; lane 0's where they share
+    the path (`_same_path`). Scalar: the inverse kinematics calls libm."""
+    for i in range(D.shape[1]):
+        if i == 0 or not same_path:
+            desired_state(task, model, i, step * ts[i], one)
+        for j in range(N_DESIRED):
+            D[j, i] = one[j]
+
+
+@jit
+def _same_rows(K):
+    """Do all lanes (rows of K) hold the same constants?"""
+    for i in range(1, K.shape[0]):
+        for c in range(K.shape[1]):
+            if K[i, c] != K[0, c]:
+                return False
+    return True
+
+
+@jit
+def _same_model(K, loads):
+    """Do all lanes share the controller's model K and the payload it compensates?"""
+    for i in range(1, K.shape[0]):
+        if known_payload(loads, i) != known_payload(loads, 0):
+            return False
+    return _same_rows(K)
+
+
+@jit
+def _any_law(law, which):
+    for i in range(law.shape[1]):
+        if law[LAW, i] == which:
+            return True
+    return False
+
+
+@jit
+def _any_jump(law):
+    """Does any lane apply its impulse as an instant rate jump?"""
+    for i in range(law.shape[1]):
+        if law[LAW, i] == LAW_IMPULSE and law[IMPULSE_MODE, i] != IMPULSE_HOLD:
+            return True
+    return False
+
+
+@jit_inline
+def _track_lanes(plant, D, S, sums):
+    """Tip error of every lane against its desired pose: the peak, final and RMS sums."""
+    for i in range(S.shape[1]):
+        pose = tip_pose(
+            plant[LENGTH, i], plant[LENGTH + 1, i], plant[LENGTH + 2, i],
+            S[0, i], S[1, i], S[2, i],
+        )  # fmt: skip
+        for j in range(3):
+            err = abs(D[DESIRED_POSE + j, i] - pose[j])
+            sums[PEAK_ERR + j, i] = max(sums[PEAK_ERR + j, i], err)
+            sums[RMS_ERR + j, i] += err * err
+            sums[FINAL_ERR + j, i] = err
+
+
+@jit_inline
+def _rate_jumps(P, J, S, jump):
+    """jump (3, n): the rigid joints' rate jumps M_plant(q)^-1 J of impulses J (eq. 20).
+
+    P: the lanes' plant coefficients (`rigid_coefficients`); `dynamics.impulse_response`
+    written out, as `accelerations_lanes` is, so that the loop is vectorized.
+    """
+    for i in range(S.shape[1]):
+        a2 = S[0, i] + S[1, i]
+        s1, c1 = sincos(S[0, i])
+        s2, c2 = sincos(a2)
+        s3, c3 = sincos(a2 + S[2, i])
+        d12 = P[C12, i] * (c1 * c2 + s1 * s2)
+        d13 = P[C13, i] * (c1 * c3 + s1 * s3)
+        d23 = P[C23, i] * (c2 * c3 + s2 * s3)
+        a1, a2, a3 = solve_symmetric(
+            (P[D11, i], d12, d13, P[D22, i], d23, P[D33, i]),
+            J[0, i] - J[1, i], J[1, i] - J[2, i], J[2, i],
+        )  # fmt: skip
+        jump[0, i], jump[1, i], jump[2, i] = a1, a2 - a1, a3 - a2
+
+
+@jit_inline
+def _drive_jumps(variant, K, DK, J, S, jump):
+    """jump (3, n) of impulses J with the drive (docs/model.md, section 10): rigid joints with
+    rotors, qd by (M_plant + diag(B))^-1 J; flexible joints, the rotors theta_dot by J / B.
+    (A DC motor cannot deliver one; the config layer refuses it.)"""
+    for i in range(S.shape[1]):
+        dk = DK[i]
+        if variant >= PLANT_FLEXIBLE:
+            for j in range(3):
+                jump[j, i] = J[j, i] / dk[DK_B + j]
+        else:
+            jump[0, i], jump[1, i], jump[2, i] = geared_impulse_response(
+                K[i], dk[DK_B], dk[DK_B + 1], dk[DK_B + 2], S[0, i], S[1, i], S[2, i],
+                J[0, i], J[1, i], J[2, i],
+            )  # fmt: skip
+
+
+@jit_inline
+def _act_lanes(law, FF, FB, jump, jumped, ts, S, control, effort):
+    """Every lane acts on its law's feedback FB; effort (3, n) out, on the scale of impulse.
+
+    The impulse law holds tau_ff + J / Ts, or (instant) jumps the rates by `jump` (state rows
+    `jumped` on) and holds tau_ff; its effort is J. PID holds tau_ff + FB, computed torque FB
+    itself (its effort (tau - tau_ff) Ts), the feedforward law tau_ff (effort 0). Selects
+    only, so that the loop is vectorized.
+    """
+    for j in range(3):
+        for i in range(S.shape[1]):
+            kind, ff, fb = law[LAW, i], FF[j, i], FB[j, i]
+            impulse = kind == LAW_IMPULSE
+            hold = law[IMPULSE_MODE, i] == IMPULSE_HOLD
+            rate = S[jumped + j, i]
+            S[jumped + j, i] = rate + jump[j, i] if impulse and not hold else rate
+            if impulse:
+                command = ff + fb / ts[i] if hold else ff
+            elif kind == LAW_PID:
+                command = ff + fb
+            elif kind == LAW_COMPUTED_TORQUE:
+                command = fb
+            else:  # LAW_FEEDFORWARD
+                command = ff
+            control[HELD_TORQUE + j, i] = command
+            if impulse:
+                effort[j, i] = fb
+            elif kind == LAW_PID:
+                effort[j, i] = fb * ts[i]
+            elif kind == LAW_COMPUTED_TORQUE:
+                effort[j, i] = (fb - ff) * ts[i]
+            else:
+                effort[j, i] = 0.0
+
+
+@jit_inline
+def _add_effort_lanes(FF, effort, ts, sums):
+    """Sum the correction impulse |J_k| and the feedforward impulse |tau_ff| Ts per joint."""
+    for j in range(3):
+        for i in range(FF.shape[1]):
+            sums[CORRECTION_IMPULSE + j, i] += abs(effort[j, i])
+            sums[FEEDFORWARD_IMPULSE + j, i] += abs(FF[j, i]) * ts[i]
+
+
+@jit_inline
+def _add_momentum_lanes(K, D, shared, sums):
+    """Sum |M_plant(q_d) qd_d| over the joints at a sampling instant (`desired_momentum`);
+    once where every lane has the same plant and desired state."""
+    n = D.shape[1]
+    value = 0.0
+    for i in range(n):
+        if i == 0 or not shared:
+            value = _momentum(K[i], D, i)
+        sums[DESIRED_MOMENTUM, i] += value
 
 
 @jit_inline
@@ -356,31 +533,18 @@ def _start_drive(variant, k, dk, loads, i, S):
 
 
 @jit_inline
-def _track(plant, i, d, S, m):
-    """Tip error of lane i against the desired pose: the peak, final and RMS sums."""
-    pose = tip_pose(
-        plant[LENGTH, i], plant[LENGTH + 1, i], plant[LENGTH + 2, i], S[0, i], S[1, i], S[2, i]
-    )
-    for j in range(3):
-        err = abs(d[DESIRED_POSE + j] - pose[j])
-        m[PEAK_ERR + j] = max(m[PEAK_ERR + j], err)
-        m[RMS_ERR + j] += err * err
-        m[FINAL_ERR + j] = err
-
-
-@jit_inline
-def _record_state(row, t, plant, d, S):
+def _record_state(row, t, plant, D, S):
     """Lane 0's sample into a trajectory row; the control columns NaN until it acts."""
     row[TR_T] = t
     row[TR_POSE], row[TR_POSE + 1], row[TR_POSE + 2] = tip_pose(
         plant[LENGTH, 0], plant[LENGTH + 1, 0], plant[LENGTH + 2, 0], S[0, 0], S[1, 0], S[2, 0]
     )
     for j in range(3):
-        row[TR_POSE_DES + j] = d[DESIRED_POSE + j]
+        row[TR_POSE_DES + j] = D[DESIRED_POSE + j, 0]
         row[TR_Q + j] = S[j, 0]
-        row[TR_Q_DES + j] = d[DESIRED_Q + j]
+        row[TR_Q_DES + j] = D[DESIRED_Q + j, 0]
         row[TR_QD + j] = S[3 + j, 0]
-        row[TR_QD_DES + j] = d[DESIRED_QD + j]
+        row[TR_QD_DES + j] = D[DESIRED_QD + j, 0]
         row[TR_TAU_FF + j] = np.nan
         row[TR_IMPULSE + j] = np.nan
 
@@ -413,12 +577,12 @@ def _current(variant, dk, S, i, j, voltage):
 
 
 @jit_inline
-def _track_currents(variant, drive_k, S, E, metrics):
+def _track_currents(variant, drive_k, S, E, sums):
     """The peak |i| of every lane, under the voltages E held over the substep."""
     for i in range(S.shape[1]):
         for j in range(3):
             current = abs(_current(variant, drive_k[i], S, i, j, E[j, i]))
-            metrics[i, PEAK_CURRENT + j] = max(metrics[i, PEAK_CURRENT + j], current)
+            sums[PEAK_CURRENT + j, i] = max(sums[PEAK_CURRENT + j, i], current)
 
 
 @jit_inline
@@ -433,101 +597,22 @@ def _command_voltage(dk, S, control, i, variant):
 
 
 @jit_inline
-def _add_effort(m, ff1, ff2, ff3, j1, j2, j3, ts):
-    """Sum the correction impulse |J_k| and the feedforward impulse |tau_ff| Ts per joint."""
-    for j, (ff, jk) in enumerate(((ff1, j1), (ff2, j2), (ff3, j3))):
-        m[CORRECTION_IMPULSE + j] += abs(jk)
-        m[FEEDFORWARD_IMPULSE + j] += abs(ff) * ts
-
-
-@jit_inline
-def _add_momentum(m, k, d, trig):
-    """Sum |M_plant(q_d) qd_d| over the joints at a sampling instant (`desired_momentum`).
+def _momentum(k, D, i):
+    """|M_plant(q_d) qd_d| summed over the joints, of lane i (plant constants k).
 
     The generalized momentum of the desired motion in the plant: M qd = L^T D(a) ad with the
-    absolute rates ad = L qd (core.dynamics); k are the plant's constants of the lane, trig
-    `link_trig` of the desired angles.
+    absolute rates ad = L qd (core.dynamics).
     """
-    qd = DESIRED_QD
-    c1, s1, c2, s2, c3, s3 = trig
+    q, qd = DESIRED_Q, DESIRED_QD
+    c1, s1, c2, s2, c3, s3 = link_trig(D[q, i], D[q + 1, i], D[q + 2, i])
     (d11, d12, d13, d22, d23, d33), _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
-    ad1 = d[qd]
-    ad2 = ad1 + d[qd + 1]
-    ad3 = ad2 + d[qd + 2]
+    ad1 = D[qd, i]
+    ad2 = ad1 + D[qd + 1, i]
+    ad3 = ad2 + D[qd + 2, i]
     p1 = d11 * ad1 + d12 * ad2 + d13 * ad3
     p2 = d12 * ad1 + d22 * ad2 + d23 * ad3
     p3 = d13 * ad1 + d23 * ad2 + d33 * ad3
-    m[DESIRED_MOMENTUM] += abs(p1 + p2 + p3) + abs(p2 + p3) + abs(p3)
-
-
-@jit_inline
-def _apply(law, i, k, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
-    """Act on lane i: hold the torque tau_ff + J / Ts, or jump the rates by M_plant^-1 J."""
-    T = HELD_TORQUE
-    if law[IMPULSE_MODE, i] == IMPULSE_HOLD:
-        control[T, i], control[T + 1, i] = ff1 + j1 / ts, ff2 + j2 / ts
-        control[T + 2, i] = ff3 + j3 / ts
-    else:  # instant: positions unchanged
-        dw1, dw2, dw3 = impulse_response(k, S[0, i], S[1, i], S[2, i], j1, j2, j3)
-        S[3, i] += dw1
-        S[4, i] += dw2
-        S[5, i] += dw3
-        control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
-
-
-@jit_inline
-def _apply_drive(law, i, variant, k, dk, ff1, ff2, ff3, j1, j2, j3, ts, S, control):
-    """`_apply` with the drive: hold the torque, or jump the rates by the impulse.
-
-    instant (positions unchanged): rigid joints, qd += (M_plant + diag(B))^-1 J (B = 0: eq.
-    20's M_plant^-1 J); flexible joints, the impulse acts on the rotors, theta_dot += J / B.
-    (A DC motor cannot deliver one; the config layer refuses it.) k, dk: the lane's plant and
-    drive constants. The arrays come one by one, here and in every per-sample step: a
-    namedtuple of them passed to an inlined step costs a reference count per member and call
-    (30 % of a paper case).
-    """
-    T = HELD_TORQUE
-    if law[IMPULSE_MODE, i] == IMPULSE_HOLD:
-        control[T, i], control[T + 1, i] = ff1 + j1 / ts, ff2 + j2 / ts
-        control[T + 2, i] = ff3 + j3 / ts
-        return
-    if variant == PLANT_RIGID:
-        dw1, dw2, dw3 = impulse_response(k, S[0, i], S[1, i], S[2, i], j1, j2, j3)
-        S[3, i] += dw1
-        S[4, i] += dw2
-        S[5, i] += dw3
-    elif variant >= PLANT_FLEXIBLE:
-        S[THETA_DOT, i] += j1 / dk[DK_B]
-        S[THETA_DOT + 1, i] += j2 / dk[DK_B + 1]
-        S[THETA_DOT + 2, i] += j3 / dk[DK_B + 2]
-    else:
-        dw1, dw2, dw3 = geared_impulse_response(
-            k, dk[DK_B], dk[DK_B + 1], dk[DK_B + 2], S[0, i], S[1, i], S[2, i],
-            j1, j2, j3,
-        )  # fmt: skip
-        S[3, i] += dw1
-        S[4, i] += dw2
-        S[5, i] += dw3
-    control[T, i], control[T + 1, i], control[T + 2, i] = ff1, ff2, ff3
-
-
-@jit_inline
-def _torque_law(law, loads, k, dk, i, d, ff1, ff2, ff3, ts, S, control):
-    """Hold lane i's torque law's command; return its feedback effort (tau - tau_ff) Ts.
-
-    k, dk: the lane's model and drive constants; arrays one by one, as for `_apply`.
-    """
-    T = HELD_TORQUE
-    if law[LAW, i] == LAW_PID:
-        fb1, fb2, fb3 = pid_law(law, i, d, S, control, ts)
-        t1, t2, t3 = ff1 + fb1, ff2 + fb2, ff3 + fb3
-    elif law[LAW, i] == LAW_COMPUTED_TORQUE:
-        t1, t2, t3 = computed_torque_law(k, dk, law, loads, i, d, S)
-        fb1, fb2, fb3 = t1 - ff1, t2 - ff2, t3 - ff3
-    else:  # LAW_FEEDFORWARD
-        t1, t2, t3, fb1, fb2, fb3 = ff1, ff2, ff3, 0.0, 0.0, 0.0
-    control[T, i], control[T + 1, i], control[T + 2, i] = t1, t2, t3
-    return fb1 * ts, fb2 * ts, fb3 * ts
+    return abs(p1 + p2 + p3) + abs(p2 + p3) + abs(p3)
 
 
 @jit_inline
