@@ -653,6 +653,53 @@ def test_the_lockstep_derivative_is_vectorized():
     assert "vector.body" in ir
 
 
+CONTROL_LOOPS = {  # the per-sample lane loops and their vector bodies (one per loop)
+    "feedback_lanes": 3,
+    "drive_feedforward_lanes": 3,
+    "_rate_jumps": 1,
+    "_act_lanes": 3,
+    "_add_effort_lanes": 3,
+    "_track_lanes": 4,
+    "_plant_inputs": 1,
+}
+
+
+@pytest.mark.skipif(
+    os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="inspects compiled code"
+)
+@pytest.mark.parametrize("name", list(CONTROL_LOOPS))
+def test_the_per_sample_control_is_vectorized(name):
+    # Issue 13: the controller's steps at a sampling instant run as loops over the lanes, each
+    # vectorized like the derivative; a call LLVM cannot inline, a branch it cannot turn into
+    # a select or one row too many leaves a loop scalar. Fresh compiles, as above.
+    import re
+
+    import numba
+
+    from impulse_sweep.core import dynamics, laws
+
+    n = engine.LANES
+    law, loads = np.zeros((len(L.LAW_FIELDS), n)), np.zeros((len(L.LOADS_FIELDS), n))
+    D, S = np.zeros((L.N_DESIRED, n)), np.zeros((L.MAX_STATE, n))
+    control, ts, sums = np.zeros((L.CONTROL_STATE, n)), np.ones(n), np.zeros((L.N_METRICS, n))
+    A, B, C, E = (np.zeros((3, n)) for _ in range(4))
+    P, plant = np.ones((dynamics.N_COEFFICIENTS, n)), np.ones((len(L.ARM_FIELDS), n))
+    DK = np.ones((n, plants.N_DRIVE_CONSTANTS))
+    function, args = {
+        "feedback_lanes": (laws.feedback_lanes, (law, D, S, control, ts, A)),
+        "drive_feedforward_lanes": (laws.drive_feedforward_lanes, (DK, D, A)),
+        "_rate_jumps": (engine._rate_jumps, (P, A, S, B)),
+        "_act_lanes": (engine._act_lanes, (law, A, B, C, 3, ts, S, control, E)),
+        "_add_effort_lanes": (engine._add_effort_lanes, (A, B, ts, sums)),
+        "_track_lanes": (engine._track_lanes, (plant, D, S, A, sums)),
+        "_plant_inputs": (engine._plant_inputs, (loads, 3, control, np.zeros((8, n)))),
+    }[name]
+    fresh = numba.njit(function.py_func, error_model="numpy")
+    fresh(*args)
+    (ir,) = fresh.inspect_llvm().values()
+    assert len(set(re.findall(r"^vector\.body[0-9]*:", ir, re.M))) == CONTROL_LOOPS[name]
+
+
 # ---------------------------------------------------------------- short cases, every option
 # Light enough for the NUMBA_DISABLE_JIT=1 pass (`make test`), which runs the kernels as plain
 # Python so that their lines are exercised (and measured by coverage) too.

@@ -136,12 +136,12 @@ LANES = 16
 
 # What a block of n lanes works in: the plant state S (q1..3, qd1..3, and the variant's
 # further rows, up to MAX_STATE), the controller's memory, the desired states (field, lane)
-# and one lane's (`one`), the metrics' running sums (metric, lane), the controller's
-# feedforward, feedback, rate jumps and effort (joint, lane), and scratch (arm and drive
-# constants, RK4 inputs, stages and derivatives).
+# and one lane's (`one`), the metrics' running sums (metric, lane), the tip errors, the
+# controller's feedforward, feedback, rate jumps and effort (joint, lane), and scratch (arm
+# and drive constants, RK4 inputs, stages and derivatives).
 Workspace = namedtuple(
     "Workspace",
-    "state control desired one sums ff feedback jump effort "
+    "state control desired one sums error ff feedback jump effort "
     "model_k plant_k plant_p damping inputs stage derivs drive_k",
 )
 # What the drive's variants work in besides: the coefficients of their lane loops and the
@@ -161,6 +161,7 @@ def workspace(n):
         np.empty((N_DESIRED, n)),
         np.empty(N_DESIRED),
         np.empty((N_METRICS, n)),
+        np.empty((3, n)),
         np.empty((3, n)),
         np.empty((3, n)),
         np.empty((3, n)),
@@ -281,7 +282,7 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
     for step in range(n_samples + 1):
         if step > 0:
             _desired_lanes(b.task, b.model, step, ts, same_path, w.one, D)
-        _track_lanes(b.plant, D, S, sums)
+        _track_lanes(b.plant, D, S, w.error, sums)
         if record:
             _record_state(trajectory[step], step * ts[0], b.plant, D, S)
             _record_drive_state(trajectory[step], variant, w.drive_k[0], S)
@@ -400,15 +401,23 @@ def _any_jump(law):
 
 
 @jit_inline
-def _track_lanes(plant, D, S, sums):
-    """Tip error of every lane against its desired pose: the peak, final and RMS sums."""
+def _track_lanes(plant, D, S, error, sums):
+    """Tip error of every lane against its desired pose: the peak, final and RMS sums.
+
+    Two loops, so that each reads and writes few enough rows for LLVM to vectorize it
+    (its run-time overlap checks grow with their product); error (3, n): scratch.
+    """
     for i in range(S.shape[1]):
-        pose = tip_pose(
+        x, y, phi = tip_pose(
             plant[LENGTH, i], plant[LENGTH + 1, i], plant[LENGTH + 2, i],
             S[0, i], S[1, i], S[2, i],
         )  # fmt: skip
-        for j in range(3):
-            err = abs(D[DESIRED_POSE + j, i] - pose[j])
+        error[0, i] = abs(D[DESIRED_POSE, i] - x)
+        error[1, i] = abs(D[DESIRED_POSE + 1, i] - y)
+        error[2, i] = abs(D[DESIRED_POSE + 2, i] - phi)
+    for j in range(3):
+        for i in range(S.shape[1]):
+            err = error[j, i]
             sums[PEAK_ERR + j, i] = max(sums[PEAK_ERR + j, i], err)
             sums[RMS_ERR + j, i] += err * err
             sums[FINAL_ERR + j, i] = err

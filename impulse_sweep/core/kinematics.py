@@ -7,20 +7,26 @@ determinant l1 l2 sin(q2) is the only singularity. Joint rates follow from qd = 
 
 import numpy as np
 
-from .jit import jit
+from .jit import jit, jit_inline
 from .layout import DURATION, ELBOW, END, LENGTH, PROFILE, PROFILE_CUBIC, START
+from .trig import sincos
 
 SINGULAR_SIN_Q2 = 1e-6  # |sin q2| below this counts as singular
 
 
-@jit
+@jit_inline
 def tip_pose(l1, l2, l3, q1, q2, q3):
-    """Tip pose (x, y, phi) of joint angles q (forward kinematics)."""
+    """Tip pose (x, y, phi) of joint angles q (forward kinematics).
+
+    With the vectorizable `sincos`: the engine tracks every lane's tip at every sample in one
+    loop over the lanes.
+    """
     a2 = q1 + q2
     a3 = a2 + q3
-    x = l1 * np.cos(q1) + l2 * np.cos(a2) + l3 * np.cos(a3)
-    y = l1 * np.sin(q1) + l2 * np.sin(a2) + l3 * np.sin(a3)
-    return x, y, a3
+    s1, c1 = sincos(q1)
+    s2, c2 = sincos(a2)
+    s3, c3 = sincos(a3)
+    return l1 * c1 + l2 * c2 + l3 * c3, l1 * s1 + l2 * s2 + l3 * s3, a3
 
 
 @jit
