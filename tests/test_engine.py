@@ -580,7 +580,7 @@ def _mixed_cases(seed=7):
     rng = np.random.default_rng(seed)
     base = naive.YANG3R
     cases = []
-    for i in range(engine.LANES):
+    for i in range(16):
         length = np.array(base.length) * rng.uniform(0.95, 1.15, 3)
         model = naive.Arm(
             length,
@@ -610,7 +610,7 @@ def _mixed_cases(seed=7):
 def test_a_block_of_16_arms_and_plants_equals_each_case_alone():
     cases = _mixed_cases()
     b = naive.blocks_of(cases)
-    assert len({tuple(b.model[:, i]) for i in range(engine.LANES)}) == engine.LANES
+    assert len({tuple(b.model[:, i]) for i in range(16)}) == 16
     assert not np.array_equal(b.model[L.MASS : L.MASS + 3], b.plant[L.MASS : L.MASS + 3])
     metrics, status = run_many(cases)  # one lockstep block of 16 different arms
     assert np.all(status == L.STATUS_OK)

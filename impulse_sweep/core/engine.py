@@ -1,14 +1,15 @@
 """The case loop: sampled computed-torque feedforward plus impulse feedback (Fig. 1).
 
-Cases run LANES at a time in lockstep, so the RK4 loop, the hot part, is vectorized across
-cases (`dynamics.accelerations_lanes`, and `plants` for the drive's variants). Every
-parameter is per lane (`layout.Blocks`, arrays shaped (field, lane)), arms and drives
-included, so any cases can share a block; only what changes the shape of the loop (N
-samples, n_sub substeps, the plant variant and so its state size) keys one. `simulate_many`
-groups the cases by those and pads a group's last block with copies of its last case;
-`simulate` runs one case in a block of copies of itself. Every case therefore takes the same
-code path whatever block it lands in, and its results are bit-identical for any chunking,
-order or job count.
+Cases run in lockstep blocks of up to LANES, so the RK4 loop, the hot part, and the control
+at each sampling instant are vectorized across cases (`dynamics.accelerations_lanes`,
+`plants` for the drive's variants, `laws`). Every parameter is per lane (`layout.Blocks`,
+arrays shaped (field, lane)), arms and drives included, so any cases can share a block; only
+what changes the shape of the loop (N samples, n_sub substeps, the plant variant and so its
+state size) keys one. `simulate_many` groups the cases by those, splits each group into
+blocks of equal width (`block_width`) and pads the last with copies of its last case;
+`simulate` runs one case in a block of copies of itself. A lane's operations do not depend
+on the block's width or its other lanes (plain IEEE operations, no reductions across lanes),
+so every case's results are bit-identical for any chunking, order or job count.
 
 The caller allocates the plant state, the controller's memory and the scratch
 (`Workspace`, from `workspace(n)`); the kernels only fill them.
@@ -130,9 +131,21 @@ from .plants import (
 )
 from .trig import sincos
 
-# Cases advanced in lockstep. 16 doubles fill four AVX2 or two AVX-512 registers twice over;
-# fewer lanes leave LLVM's vectorized loop too short to pay for itself (docs/performance.md).
-LANES = 16
+# The most cases advanced in lockstep, and the multiple a block's width is rounded up to.
+# Per case, 64 lanes run 1.3x faster than 16 (each lane loop's set-up and run-time overlap
+# checks are shared by more cases) and as fast as 256 (docs/performance.md); blocks of 8
+# still fill two AVX2 registers per row.
+LANES = 64
+LANE_MULTIPLE = 8
+
+
+@jit
+def block_width(cases):
+    """Lanes per block for a group of `cases` cases: as few blocks of at most LANES as hold
+    them, of equal width, rounded up to LANE_MULTIPLE (80 cases: 2 blocks of 40)."""
+    blocks = -(-cases // LANES)
+    width = -(-cases // blocks)
+    return -(-width // LANE_MULTIPLE) * LANE_MULTIPLE
 
 # What a block of n lanes works in: the plant state S (q1..3, qd1..3, and the variant's
 # further rows, up to MAX_STATE), the controller's memory, the desired states (field, lane)
@@ -713,21 +726,25 @@ def _new_blocks(like, n):
 def simulate(blocks, metrics, trajectory):
     """Run case 0 of `blocks`; fill metrics (N_METRICS,) and, if it has rows, trajectory.
 
-    The case runs as lane 0 of a block of copies of itself, the code path every case takes in
+    The case runs as lane 0 of a block of copies of itself, as every case runs in
     `simulate_many`, so the results are the same bits. Returns STATUS_OK or STATUS_DIVERGED.
     """
     rigid = variant_of(blocks.drive, 0) == PLANT_RIGID
-    return simulate_block(blocks, metrics, trajectory, None if rigid else drive_work(LANES))
+    return simulate_block(blocks, metrics, trajectory, None if rigid else drive_work(0))
 
 
 @jit
 def simulate_block(blocks, metrics, trajectory, drive):
-    """`simulate`'s kernel; drive: None (case 0 is of the rigid variant) or a DriveWork."""
-    block = _new_blocks(blocks, LANES)
-    _take(blocks, np.zeros(LANES, dtype=np.int64), block)
-    out = np.empty((LANES, metrics.shape[0]))
-    status = np.empty(LANES, dtype=np.int64)
-    simulate_lanes(block, workspace(LANES), out, status, trajectory, drive)
+    """`simulate`'s kernel; drive: None (case 0 is of the rigid variant) or a DriveWork (of
+    any lanes: it selects the drive's code, and the block gets its own)."""
+    width = block_width(1)
+    block = _new_blocks(blocks, width)
+    _take(blocks, np.zeros(width, dtype=np.int64), block)
+    out = np.empty((width, metrics.shape[0]))
+    status = np.empty(width, dtype=np.int64)
+    if drive is not None:
+        drive = drive_work(width)
+    simulate_lanes(block, workspace(width), out, status, trajectory, drive)
     for j in range(metrics.shape[0]):
         metrics[j] = out[0, j]
     return status[0]
@@ -736,8 +753,8 @@ def simulate_block(blocks, metrics, trajectory, drive):
 def simulate_many(blocks, metrics, status):
     """Run every case (lane) of `blocks`; fill metrics (n, N_METRICS) and status (n,).
 
-    Cases sharing N_SAMPLES, N_SUB and the plant variant run LANES at a time; a group's last
-    block is padded with copies of its last case, so every case takes the same code path.
+    Cases sharing N_SAMPLES, N_SUB and the plant variant run in blocks of `block_width`
+    lanes; a group's last block is padded with copies of its last case.
     """
     plant = np.empty(blocks.drive.shape[1])
     variants(blocks.drive, plant)
@@ -749,33 +766,39 @@ def simulate_many(blocks, metrics, status):
     if rigid.any():
         run_blocks(blocks, order[rigid], group[rigid], metrics, status, None)
     if not rigid.all():
-        run_blocks(blocks, order[~rigid], group[~rigid], metrics, status, drive_work(LANES))
+        run_blocks(blocks, order[~rigid], group[~rigid], metrics, status, drive_work(0))
 
 
 @jit
 def run_blocks(blocks, order, group, metrics, status, drive):
     """simulate_many's loop: group[r] is the group of case order[r], non-decreasing in r.
 
-    drive: None where every case is of the rigid variant, else a DriveWork of LANES lanes.
+    drive: None where every case is of the rigid variant, else a DriveWork (of any lanes: it
+    selects the drive's code; each block width gets its own).
     """
     n = order.shape[0]  # the cases to run (simulate_many passes each kernel its own)
-    block = _new_blocks(blocks, LANES)
-    work = workspace(LANES)
-    out = np.empty((LANES, metrics.shape[1]))
-    codes = np.empty(LANES, dtype=np.int64)
     no_trajectory = np.empty((0, N_TRAJECTORY_COLUMNS))
-    columns = np.empty(LANES, dtype=np.int64)
-    start = 0
-    while start < n:
-        stop = start + 1
-        while stop < n and stop - start < LANES and group[stop] == group[start]:
-            stop += 1
-        for lane in range(LANES):  # pad with copies of the last case: the same code path
-            columns[lane] = order[min(start + lane, stop - 1)]
-        _take(blocks, columns, block)
-        simulate_lanes(block, work, out, codes, no_trajectory, drive)
-        for lane in range(stop - start):
-            for j in range(out.shape[1]):
-                metrics[order[start + lane], j] = out[lane, j]
-            status[order[start + lane]] = codes[lane]
-        start = stop
+    first = 0
+    while first < n:  # one group
+        end = first + 1
+        while end < n and group[end] == group[first]:
+            end += 1
+        width = block_width(end - first)
+        block = _new_blocks(blocks, width)
+        work = workspace(width)
+        if drive is not None:
+            drive = drive_work(width)
+        out = np.empty((width, metrics.shape[1]))
+        codes = np.empty(width, dtype=np.int64)
+        columns = np.empty(width, dtype=np.int64)
+        for start in range(first, end, width):
+            stop = min(start + width, end)
+            for lane in range(width):  # pad with copies of the last case
+                columns[lane] = order[min(start + lane, stop - 1)]
+            _take(blocks, columns, block)
+            simulate_lanes(block, work, out, codes, no_trajectory, drive)
+            for lane in range(stop - start):
+                for j in range(out.shape[1]):
+                    metrics[order[start + lane], j] = out[lane, j]
+                status[order[start + lane]] = codes[lane]
+        first = end
