@@ -377,7 +377,7 @@ def simulate(
     if out is not None:
         output_format(out, Kind.data)  # a bad extension before anything runs
     space = load_case(config, case, set_ or [])
-    if not engine_compiled("simulate_block"):
+    if not engine_compiled():
         typer.echo("compiling the engine (first run on this machine only) ...", err=True)
     result = simulate_case(space)
     if out is not None:

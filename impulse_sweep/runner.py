@@ -283,10 +283,10 @@ def is_complete(out_dir: Path, digest: str, n_cases: int) -> dict | None:
     return manifest if rows == n_cases and isinstance(manifest.get("counts"), dict) else None
 
 
-def engine_compiled(kernel: str = "run_blocks") -> bool:
-    """Whether an engine kernel ('run_blocks' of a sweep, 'simulate_block' of one trajectory) is
-    compiled for this code: in this process, or in Numba's on-disk cache (cheap: it reads the
-    kernel's cache index, which is keyed on core's sources).
+def engine_compiled(kernel: str = "simulate_lanes") -> bool:
+    """Whether an engine kernel (the case loop 'simulate_lanes', of a sweep and of one
+    trajectory alike) is compiled for this code: in this process, or in Numba's on-disk
+    cache (cheap: it reads the kernel's cache index, which is keyed on core's sources).
 
     False before the first run on a machine (or after an edit of core/), when compiling
     takes several seconds; True when the JIT is disabled.

@@ -71,6 +71,6 @@ class SlowOnTrigger:
 
 def engine_state() -> tuple[int, int, int]:
     """(pid, compiled signatures, on-disk cache misses) of this process's engine kernel."""
-    # simulate_many is plain Python around the jitted run_blocks, the kernel that compiles.
-    kernel = engine.run_blocks
+    # simulate_many is plain Python around the jitted simulate_lanes, the kernel that compiles.
+    kernel = engine.simulate_lanes
     return os.getpid(), len(kernel.overloads), sum(kernel.stats.cache_misses.values())

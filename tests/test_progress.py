@@ -90,7 +90,7 @@ def test_progress_repeats_itself_while_a_chunk_is_busy(tmp_path, monkeypatch):
 
 def test_a_cold_engine_cache_is_announced(tmp_path, monkeypatch):
     config = write(tmp_path / "c.yaml")
-    monkeypatch.setattr(runner, "engine_compiled", lambda kernel="run_blocks": False)
+    monkeypatch.setattr(runner, "engine_compiled", lambda kernel="simulate_lanes": False)
     notice = "compiling the engine (first run on this machine only)"
     cold = invoke("run", config, "--out", tmp_path / "a", "-j", "1")
     assert cold.exit_code == 0 and notice in cold.stderr
@@ -105,7 +105,7 @@ def test_a_cold_engine_cache_is_announced(tmp_path, monkeypatch):
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="no cache")
 def test_the_cold_cache_is_told_from_the_kernels_cache_index(tmp_path):
-    check = "from impulse_sweep.runner import engine_compiled as c; print(c(), c('simulate_block'))"
+    check = "from impulse_sweep.runner import engine_compiled as c; print(c(), c('path_failure'))"
     fresh = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty")}
     cold = subprocess.run([sys.executable, "-c", check], env=fresh, capture_output=True, text=True)
     assert cold.stdout.split() == ["False", "False"], cold.stderr

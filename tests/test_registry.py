@@ -131,7 +131,7 @@ def test_component_paths_round_trip():
 def test_the_engine_cache_is_keyed_on_all_core_sources(tmp_path):
     # Every kernel's cache stamp is the fingerprint of core/'s sources, so an edit to a
     # called function or to layout's indices never leaves a stale kernel.
-    for kernel in (engine.run_blocks, engine.simulate_block, engine.path_failure):
+    for kernel in (engine.simulate_lanes, engine.path_failure):
         assert kernel._cache._impl.locator.get_source_stamp() == jit.FINGERPRINT
     copy = tmp_path / "core"
     shutil.copytree(Path(jit.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))

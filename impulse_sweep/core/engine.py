@@ -139,8 +139,7 @@ LANES = 64
 LANE_MULTIPLE = 8
 
 
-@jit
-def block_width(cases):
+def block_width(cases: int) -> int:
     """Lanes per block for a group of `cases` cases: as few blocks of at most LANES as hold
     them, of equal width, rounded up to LANE_MULTIPLE (80 cases: 2 blocks of 40)."""
     blocks = -(-cases // LANES)
@@ -165,8 +164,7 @@ Workspace = namedtuple(
 DriveWork = namedtuple("DriveWork", "coefficients spring current motor link")
 
 
-@jit
-def workspace(n):
+def workspace(n: int) -> Workspace:
     """A Workspace for blocks of n lanes (of any plant variant)."""
     return Workspace(
         np.empty((MAX_STATE, n)),
@@ -190,8 +188,7 @@ def workspace(n):
     )
 
 
-@jit
-def drive_work(n):
+def drive_work(n: int) -> DriveWork:
     """A DriveWork for blocks of n lanes of the drive's variants."""
     return DriveWork(
         np.empty((N_DRIVE_COEFFICIENTS, n)),
@@ -307,8 +304,10 @@ def simulate_lanes(b, w, metrics, status, trajectory, drive):
         feedback_lanes(b.law, D, S, w.control, ts, w.feedback)
         if computed_torque:
             computed_torque_lanes(w.model_k, w.drive_k, b.law, b.loads, D, S, w.feedback)
-        if jumps:
-            if drive is None or variant == PLANT_RIGID:
+        if jumps:  # (nested: numba prunes a plain `drive is None` only)
+            if drive is None:
+                _rate_jumps(w.plant_p, w.feedback, S, w.jump)
+            elif variant == PLANT_RIGID:
                 _rate_jumps(w.plant_p, w.feedback, S, w.jump)
             else:
                 _drive_jumps(variant, w.plant_k, w.drive_k, w.feedback, S, w.jump)
@@ -695,32 +694,14 @@ def _bounded(S, i, m, flexible):
     return True
 
 
-@jit
-def _take(src, columns, dst):
-    """dst[:, lane] = src[:, columns[lane]] for every block.
-
-    Element by element: a slice assignment compiles numba's shape-mismatch error path, which
-    costs seconds of first-run compile time per array type.
-    """
-    for block in range(len(src)):
-        s, d = src[block], dst[block]
-        for lane in range(len(columns)):
-            for f in range(s.shape[0]):
-                d[f, lane] = s[f, columns[lane]]
-
-
-@jit
-def _new_blocks(like, n):
-    """Blocks of n lanes with the fields of `like`."""
-    return Blocks(
-        np.empty((like.task.shape[0], n)),
-        np.empty((like.model.shape[0], n)),
-        np.empty((like.plant.shape[0], n)),
-        np.empty((like.law.shape[0], n)),
-        np.empty((like.loads.shape[0], n)),
-        np.empty((like.sim.shape[0], n)),
-        np.empty((like.drive.shape[0], n)),
-    )
+def _take(blocks, columns, into=None):
+    """The lanes `columns` of blocks, as Blocks of contiguous (field, len(columns)) arrays
+    (into: Blocks of that shape to fill instead of new ones)."""
+    if into is None:
+        return Blocks(*(np.ascontiguousarray(b[:, columns]) for b in blocks))
+    for b, out in zip(blocks, into, strict=True):
+        np.take(b, columns, axis=1, out=out)
+    return into
 
 
 def simulate(blocks, metrics, trajectory):
@@ -729,76 +710,50 @@ def simulate(blocks, metrics, trajectory):
     The case runs as lane 0 of a block of copies of itself, as every case runs in
     `simulate_many`, so the results are the same bits. Returns STATUS_OK or STATUS_DIVERGED.
     """
-    rigid = variant_of(blocks.drive, 0) == PLANT_RIGID
-    return simulate_block(blocks, metrics, trajectory, None if rigid else drive_work(0))
-
-
-@jit
-def simulate_block(blocks, metrics, trajectory, drive):
-    """`simulate`'s kernel; drive: None (case 0 is of the rigid variant) or a DriveWork (of
-    any lanes: it selects the drive's code, and the block gets its own)."""
     width = block_width(1)
-    block = _new_blocks(blocks, width)
-    _take(blocks, np.zeros(width, dtype=np.int64), block)
+    block = _take(blocks, np.zeros(width, dtype=np.int64))
+    rigid = variant_of(block.drive, 0) == PLANT_RIGID
     out = np.empty((width, metrics.shape[0]))
     status = np.empty(width, dtype=np.int64)
-    if drive is not None:
-        drive = drive_work(width)
+    drive = None if rigid else drive_work(width)
     simulate_lanes(block, workspace(width), out, status, trajectory, drive)
-    for j in range(metrics.shape[0]):
-        metrics[j] = out[0, j]
-    return status[0]
+    metrics[:] = out[0]
+    return int(status[0])
 
 
 def simulate_many(blocks, metrics, status):
     """Run every case (lane) of `blocks`; fill metrics (n, N_METRICS) and status (n,).
 
-    Cases sharing N_SAMPLES, N_SUB and the plant variant run in blocks of `block_width`
-    lanes; a group's last block is padded with copies of its last case.
+    Cases sharing N_SAMPLES, N_SUB and the plant variant (a group) run in blocks of
+    `block_width` lanes, the last padded with copies of its last case. The loop over the
+    blocks is Python: a block of 64 lanes runs for milliseconds, and numba would link and
+    LLVM re-optimize all of `simulate_lanes` into a jitted loop, seconds of compile time.
     """
     plant = np.empty(blocks.drive.shape[1])
     variants(blocks.drive, plant)
     keys = np.vstack([blocks.sim[[N_SAMPLES, N_SUB]], plant[None, :]])
     order = np.lexsort(keys[::-1])  # stable
     ordered = keys[:, order]
-    group = np.concatenate([[0], np.cumsum(np.any(ordered[:, 1:] != ordered[:, :-1], axis=0))])
-    rigid = plant[order] == PLANT_RIGID  # the rigid blocks' kernel compiles without the drive
-    if rigid.any():
-        run_blocks(blocks, order[rigid], group[rigid], metrics, status, None)
-    if not rigid.all():
-        run_blocks(blocks, order[~rigid], group[~rigid], metrics, status, drive_work(0))
+    starts = np.flatnonzero(np.any(ordered[:, 1:] != ordered[:, :-1], axis=0)) + 1
+    for cases in np.split(order, starts):
+        if len(cases):
+            _run_group(blocks, cases, metrics, status, plant[cases[0]] == PLANT_RIGID)
 
 
-@jit
-def run_blocks(blocks, order, group, metrics, status, drive):
-    """simulate_many's loop: group[r] is the group of case order[r], non-decreasing in r.
+def _run_group(blocks, cases, metrics, status, rigid):
+    """Run one group's cases in blocks of `block_width(len(cases))` lanes."""
+    width = block_width(len(cases))
+    block = _take(blocks, np.full(width, cases[0]))  # refilled block by block below
+    work = workspace(width)
+    drive = None if rigid else drive_work(width)  # None: the kernel without the drive's code
+    out = np.empty((width, metrics.shape[1]))
+    codes = np.empty(width, dtype=np.int64)
+    for start in range(0, len(cases), width):
+        lanes = cases[start : start + width]
+        columns = np.concatenate([lanes, np.full(width - len(lanes), lanes[-1])])
+        simulate_lanes(_take(blocks, columns, block), work, out, codes, NO_TRAJECTORY, drive)
+        metrics[lanes] = out[: len(lanes)]
+        status[lanes] = codes[: len(lanes)]
 
-    drive: None where every case is of the rigid variant, else a DriveWork (of any lanes: it
-    selects the drive's code; each block width gets its own).
-    """
-    n = order.shape[0]  # the cases to run (simulate_many passes each kernel its own)
-    no_trajectory = np.empty((0, N_TRAJECTORY_COLUMNS))
-    first = 0
-    while first < n:  # one group
-        end = first + 1
-        while end < n and group[end] == group[first]:
-            end += 1
-        width = block_width(end - first)
-        block = _new_blocks(blocks, width)
-        work = workspace(width)
-        if drive is not None:
-            drive = drive_work(width)
-        out = np.empty((width, metrics.shape[1]))
-        codes = np.empty(width, dtype=np.int64)
-        columns = np.empty(width, dtype=np.int64)
-        for start in range(first, end, width):
-            stop = min(start + width, end)
-            for lane in range(width):  # pad with copies of the last case
-                columns[lane] = order[min(start + lane, stop - 1)]
-            _take(blocks, columns, block)
-            simulate_lanes(block, work, out, codes, no_trajectory, drive)
-            for lane in range(stop - start):
-                for j in range(out.shape[1]):
-                    metrics[order[start + lane], j] = out[lane, j]
-                status[order[start + lane]] = codes[lane]
-        first = end
+
+NO_TRAJECTORY = np.empty((0, N_TRAJECTORY_COLUMNS))
