@@ -9,8 +9,10 @@ option ("--where 'x=1': ...").
 from __future__ import annotations
 
 import _thread
+import atexit
 import contextlib
 import functools
+import gc
 import inspect
 import json
 import math
@@ -30,6 +32,7 @@ from .api import load_space
 from .cases import MAX_CASES
 from .errors import ConfigError, InputError, OutputError, RunError, UnusualValueWarning
 from .runner import Backend
+from .timeline import mark
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -39,6 +42,9 @@ app = typer.Typer(
     help="Parametric sweeps of impulse-based joint control for a planar 3R arm (C. Yang).",
 )
 _state = {"debug": False}
+# Registered first, so run last at exit: freeing every object one by one (the garbage
+# collector over Numba's and pandas' objects) took 0.3-0.5 s after the last line was printed.
+atexit.register(gc.freeze)
 
 ConfigPath = Annotated[Path, typer.Argument(help="A YAML sweep config, e.g. configs/paper.yaml.")]
 SetOption = Annotated[
@@ -169,9 +175,13 @@ def run(
     """Run a sweep into one Parquet dataset (resumes an interrupted run of the same config)."""
     from . import runner
 
+    mark("imports done")
     if scheduler and backend != "dask":
         raise ConfigError("--scheduler needs --backend dask")
+    if jobs and jobs > 1 and backend == Backend.loky and not dry_run:
+        runner.start_workers(jobs)  # they start while the config is checked
     space = load_space(config, set_ or [], max_cases)
+    mark("config loaded and checked")
     out = out or Path("results") / space.config.name
     if dry_run:
         typer.echo(f"{config}: {space.n_cases} cases (dry run, nothing written)")
@@ -193,6 +203,7 @@ def run(
             typer.echo(f"\ninterrupted: {_saved(out, space.n_cases)}. Resume with:\n  {command}",
                        err=True)  # fmt: skip
             raise typer.Exit(code=130) from None
+    mark("run returned")
     if not quiet:
         if summary.removed:
             shown = ", ".join(summary.removed)

@@ -13,16 +13,19 @@ metric columns are bit-identical for any jobs, chunk size, backend or order of c
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import datetime as dt
 import fcntl
 import json
 import math
 import os
+import pickle
 import platform
 import shutil
 import sys
 import time
+import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -41,6 +44,7 @@ from .cases import CaseSource, case_keys, pack
 from .core import layout
 from .core.engine import simulate_many
 from .errors import ConfigError, RunError
+from .timeline import mark
 
 CASES_FILE = "cases.parquet"
 MANIFEST_FILE = "manifest.json"
@@ -413,18 +417,24 @@ def run(
             report(running[0], space.n_cases)
 
         ticks = tick if in_process and progress is not None else None
+        mark(
+            f"{len(chunks)} chunks of {size} planned ({'in process' if in_process else 'workers'})"
+        )
         for frame in _execute(space, chunks, jobs, backend, scheduler, kernel, in_process, ticks):
             first, last = int(frame["case_id"].iloc[0]), int(frame["case_id"].iloc[-1])
+            mark(f"chunk {first} received")
             try:
                 write_parquet(frame, parts / f"part-{first:010d}-{last:010d}.parquet")
             except OSError as error:
                 raise RunError(
                     f"{parts}: cannot write results ({error}); finished chunks are kept"
                 ) from None
+            mark(f"chunk {first} written")
             count += len(frame)
             running[0] = count
             report(count, space.n_cases)
 
+        mark("merge")
         try:
             counts = merge(out_dir)
         except OSError as error:
@@ -441,6 +451,7 @@ def run(
             }
         )
         _write_or_fail(out_dir / MANIFEST_FILE, json.dumps(manifest, indent=2))
+        mark("merged, manifest written")
     return RunSummary(
         out_dir, space.n_cases, len(todo), counts, time.time() - started, removed=removed
     )
@@ -497,14 +508,86 @@ def _execute(
 
 
 def _parallel(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.DataFrame]:
-    import joblib
-
-    tasks = (joblib.delayed(run_chunk)(space, ids, kernel) for ids in chunks)
     if backend == "dask":
+        import joblib
+
+        tasks = (joblib.delayed(run_chunk)(space, ids, kernel) for ids in chunks)
         with _dask_client(scheduler, jobs), joblib.parallel_config(backend="dask"):
             yield from joblib.Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
         return
-    yield from joblib.Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    import cloudpickle
+
+    executor = start_workers(jobs)
+    # The space is pickled once, not once per chunk, and unpickled once per worker (`_task`).
+    token, payload = uuid.uuid4().hex, cloudpickle.dumps(space)
+    futures = [executor.submit(_task, token, payload, ids, kernel) for ids in chunks]
+    finished = False
+    try:
+        waiting = set(futures)
+        while waiting:
+            # A timeout, so that the main thread sees Ctrl-C: the signal may be delivered to
+            # another thread (one that does not block it), which a wait without one never notices.
+            done, waiting = wait(waiting, timeout=0.2, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+        finished = True
+    finally:
+        if not finished:  # interrupted, or a worker lost: stop the rest (loky cancels them)
+            executor.shutdown(wait=True, kill_workers=True)
+
+
+def start_workers(jobs: int):
+    """The pool of `jobs` worker processes (loky's reusable executor), its workers starting.
+
+    Workers start in the background and import the package and load the engine from Numba's
+    cache in their initializer (`_worker_start`), so a caller that starts them before checking
+    its config overlaps the two; `run` then finds them running.
+    """
+    from joblib.externals.loky import get_reusable_executor
+
+    executor = get_reusable_executor(max_workers=jobs, initializer=_worker_start)
+    executor.submit(int)  # loky spawns the workers on the first submission
+    return executor
+
+
+# A warm-up case: the paper's arm and path, one sample.
+_WARM_UP = {
+    "name": "warm-up",
+    "trajectory": {"start": [1.0, -0.35, 0.0], "end": [0.3, 0.6, 90.0], "duration": 0.01},
+    "simulation": {"sampling_time": 0.005, "t_end": 0.005},
+}
+_spaces: dict[str, CaseSource] = {}  # a worker's current space, by its token
+
+
+def _worker_start() -> None:
+    import gc
+    import signal
+
+    from .cases import expand
+    from .config import validate
+
+    # Ctrl-C reaches the whole process group: the parent alone stops the run (and the workers).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Freeing every object one by one at the worker's exit takes 0.3-0.5 s of garbage
+    # collection, which the parent's exit waits for; freezing them skips it (the OS frees).
+    atexit.register(gc.freeze)
+    with contextlib.suppress(Exception):  # only a warm-up: a real chunk reports any error
+        space = expand(validate(_WARM_UP, "warm-up"), _WARM_UP, "warm-up")
+        run_chunk(space, np.zeros(1, dtype=np.int64))
+    mark("worker ready")
+
+
+def _task(token: str, payload: bytes, case_id: np.ndarray, kernel) -> pd.DataFrame:
+    """A chunk in a worker."""
+    if token not in _spaces:
+        _spaces.clear()
+        _spaces[token] = pickle.loads(payload)
+    mark(f"chunk {case_id[0]} started")
+    frame = run_chunk(_spaces[token], case_id, kernel)
+    mark(f"chunk {case_id[0]} done")
+    return frame
 
 
 def _worker_lost() -> tuple[type[BaseException], ...]:

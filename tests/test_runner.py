@@ -346,11 +346,10 @@ def test_workers_run_the_engine_from_the_on_disk_cache(mixed, tmp_path):
     (A Numba dispatcher sent to a worker by value is rebuilt there and compiled from scratch,
     seconds per worker per run.) The probe runs on the same reusable loky workers afterwards.
     """
-    import joblib
-
     space, _, _, _ = mixed
     runner.run(space, tmp_path / "out", jobs=2, chunk_size=1)
-    states = joblib.Parallel(n_jobs=2)(joblib.delayed(faults.engine_state)() for _ in range(8))
+    pool = runner.start_workers(2)
+    states = [pool.submit(faults.engine_state).result() for _ in range(8)]
     assert os.getpid() not in {pid for pid, _, _ in states}
     for _, compiled, misses in states:
         assert compiled >= 1  # the module's own kernel ran here ...
