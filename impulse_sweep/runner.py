@@ -522,16 +522,16 @@ def _parallel(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.Da
     executor = start_workers(jobs)
     # The space is pickled once, not once per chunk, and unpickled once per worker (`_task`).
     token, payload = uuid.uuid4().hex, cloudpickle.dumps(space)
-    futures = [executor.submit(_task, token, payload, ids, kernel) for ids in chunks]
+    # Only the unfinished futures are kept: a finished one holds its chunk's frame.
+    waiting = {executor.submit(_task, token, payload, ids, kernel) for ids in chunks}
     finished = False
     try:
-        waiting = set(futures)
         while waiting:
             # A timeout, so that the main thread sees Ctrl-C: the signal may be delivered to
             # another thread (one that does not block it), which a wait without one never notices.
             done, waiting = wait(waiting, timeout=0.2, return_when=FIRST_COMPLETED)
-            for future in done:
-                yield future.result()
+            while done:
+                yield done.pop().result()
         finished = True
     finally:
         if not finished:  # interrupted, or a worker lost: stop the rest (loky cancels them)
