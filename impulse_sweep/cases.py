@@ -393,7 +393,9 @@ def _kernel_values(param: params.Param, values: Any, component: int) -> np.ndarr
     """A column as the kernel reads it: choices as codes, degrees as radians, flags as 0/1."""
     if isinstance(param.kind, type):
         codes = KERNEL_CODES[param.path]
-        names, inverse = np.unique(np.asarray(values), return_inverse=True)
+        # Hashing, not np.unique's sort of strings: 1.7 s of a 10^6-case check. A missing
+        # value is a name of its own (not -1), so it fails the lookup instead of passing.
+        inverse, names = pd.factorize(np.asarray(values), use_na_sentinel=False)
         return np.array([codes[v] for v in names], dtype=float)[inverse]
     out = np.asarray(values, dtype=float)
     return np.deg2rad(out) if param.unit_of(component) == "deg" else out

@@ -179,7 +179,8 @@ def run(
     if scheduler and backend != "dask":
         raise ConfigError("--scheduler needs --backend dask")
     if jobs and jobs > 1 and backend == Backend.loky and not dry_run:
-        runner.start_workers(jobs)  # they start while the config is checked
+        runner.start_workers(jobs - 1)  # they start while the config is checked; the
+        # parent is the last of the jobs (runner._parallel)
     space = load_space(config, set_ or [], max_cases)
     mark("config loaded and checked")
     out = out or Path("results") / space.config.name

@@ -26,6 +26,7 @@ import shutil
 import sys
 import time
 import uuid
+from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -94,7 +95,7 @@ def config_hash(space: CaseSource) -> str:
 def default_chunk_size(n_cases: int, jobs: int) -> int:
     # Several chunks per worker for load balance and resume granularity, but at least a few
     # hundred cases each so dispatch costs stay negligible next to ~0.4 ms per case.
-    return int(min(4096, max(256, math.ceil(n_cases / (4 * jobs)))))
+    return int(min(4096, max(256, math.ceil(n_cases / (8 * jobs)))))
 
 
 def run_chunk(
@@ -506,7 +507,9 @@ def _execute(
             pass
         for first, ids in list(pending.items()):
             try:
-                (frame,) = _parallel(space, [ids], max(jobs, 2), backend, scheduler, kernel)
+                (frame,) = _parallel(
+                    space, [ids], max(jobs, 2), backend, scheduler, kernel, isolated=True
+                )
             except _worker_lost() as error:
                 frame = error_frame(space, ids, f"worker process died twice: {error}")
                 pending.pop(first)
@@ -516,7 +519,10 @@ def _execute(
             yield frame
 
 
-def _parallel(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.DataFrame]:
+def _parallel(
+    space, chunks, jobs, backend, scheduler, kernel, isolated=False
+) -> Iterator[pd.DataFrame]:
+    """Yield the chunks' frames in order of completion; isolated: in worker processes only."""
     if backend == "dask":
         import joblib
 
@@ -524,27 +530,48 @@ def _parallel(space, chunks, jobs, backend, scheduler, kernel) -> Iterator[pd.Da
         with _dask_client(scheduler, jobs), joblib.parallel_config(backend="dask"):
             yield from joblib.Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
         return
-    from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
     import cloudpickle
 
-    executor = start_workers(jobs)
+    # `jobs` lanes of work: the parent itself in a thread (the engine releases the GIL), which
+    # starts at once, and jobs - 1 worker processes. A kernel passed in runs in workers only,
+    # where a crash costs its chunk, not the run (`_execute`'s retries).
+    local = ThreadPoolExecutor(1) if kernel is None and not isolated else None
+    workers = start_workers(jobs - 1 if local else jobs)
     # The space is pickled once, not once per chunk, and unpickled once per worker (`_task`).
     token, payload = uuid.uuid4().hex, cloudpickle.dumps(space)
-    # Only the unfinished futures are kept: a finished one holds its chunk's frame.
-    waiting = {executor.submit(_task, token, payload, ids, kernel) for ids in chunks}
+    todo = deque(chunks)
+    running = {}  # future -> its pool; one chunk per lane, so no lane idles at the end
+
+    def feed(pool, lanes: int) -> None:
+        for _ in range(lanes):
+            if todo:
+                ids = todo.popleft()
+                if pool is local:
+                    future = local.submit(run_chunk, space, ids)
+                else:
+                    future = workers.submit(_task, token, payload, ids, kernel)
+                running[future] = pool
+
+    if local:
+        feed(local, 1)
+    feed(workers, jobs - 1 if local else jobs)
     finished = False
     try:
-        while waiting:
+        while running:
             # A timeout, so that the main thread sees Ctrl-C: the signal may be delivered to
             # another thread (one that does not block it), which a wait without one never notices.
-            done, waiting = wait(waiting, timeout=0.2, return_when=FIRST_COMPLETED)
-            while done:
-                yield done.pop().result()
+            done, _ = wait(running, timeout=0.2, return_when=FIRST_COMPLETED)
+            for future in done:  # a finished future holds its chunk's frame: dropped here
+                feed(running.pop(future), 1)
+                yield future.result()
         finished = True
     finally:
         if not finished:  # interrupted, or a worker lost: stop the rest (loky cancels them)
-            executor.shutdown(wait=True, kill_workers=True)
+            workers.shutdown(wait=True, kill_workers=True)
+        if local:  # (an interrupted run waits here for the parent's chunk in progress)
+            local.shutdown(wait=finished, cancel_futures=True)
 
 
 def start_workers(jobs: int):
@@ -564,7 +591,7 @@ def start_workers(jobs: int):
 # A warm-up case: the paper's arm and path, one sample.
 _WARM_UP = {
     "name": "warm-up",
-    "trajectory": {"start": [1.0, -0.35, 0.0], "end": [0.3, 0.6, 90.0], "duration": 0.01},
+    "trajectory": {"start": [1.0, -0.35, 0.0], "end": [0.3, 0.6, 90.0], "duration": 0.005},
     "simulation": {"sampling_time": 0.005, "t_end": 0.005},
 }
 _spaces: dict[str, CaseSource] = {}  # a worker's current space, by its token

@@ -357,8 +357,21 @@ def test_workers_run_the_engine_from_the_on_disk_cache(mixed, tmp_path):
         assert misses == 0  # ... loaded from the cache
 
 
+def test_the_workers_warm_up_case_runs():
+    # The workers' initializer runs it to load the engine before their first chunk, and
+    # ignores its errors (a real chunk reports them): a warm-up that fails is silently useless.
+    from impulse_sweep.cases import expand
+    from impulse_sweep.config import validate
+
+    warm_up = runner._WARM_UP
+    space = expand(validate(warm_up, "warm-up"), warm_up, "warm-up")
+    frame = runner.run_chunk(space, np.zeros(1, dtype=np.int64))
+    assert frame["status"].tolist() == ["ok"], frame["message"].tolist()
+
+
 def test_metric_columns_do_not_depend_on_the_order_of_completion(tmp_path):
-    # payload.force 13 N is in cases 0 and 1 only: the first chunk sleeps and finishes last.
+    # payload.force 13 N is in cases 0 and 1 only: the first chunk sleeps and finishes last
+    # (3 s: longer than a worker's start-up, should the pool be resized for this run).
     sweep = {"grid": {"payload.force": {"linspace": [13.0, 32.0, 20]}, "damping.K": [0.0, 1.0]}}
     space = space_of(tmp_path, sweep)
     runner.run(space, tmp_path / "reference", jobs=1)
@@ -369,7 +382,7 @@ def test_metric_columns_do_not_depend_on_the_order_of_completion(tmp_path):
         out,
         jobs=2,
         chunk_size=4,
-        kernel=faults.SlowOnTrigger(seconds=1.0),
+        kernel=faults.SlowOnTrigger(seconds=3.0),
         progress=lambda done, total: seen.append([p.name[:15] for p in part_files(out)]),
     )
     assert "part-0000000000" not in seen[-2] and "part-0000000000" in seen[-1]
