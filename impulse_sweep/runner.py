@@ -93,8 +93,9 @@ def config_hash(space: CaseSource) -> str:
 
 
 def default_chunk_size(n_cases: int, jobs: int) -> int:
-    # Several chunks per worker for load balance and resume granularity, but at least a few
-    # hundred cases each so dispatch costs stay negligible next to ~0.4 ms per case.
+    # Eight chunks per job for load balance at the end and resume granularity, but at least a
+    # few hundred cases each, so that a chunk's costs in the parent (receiving it, writing its
+    # part: ~20 ms) stay small next to its cases (~0.15 ms each on one core).
     return int(min(4096, max(256, math.ceil(n_cases / (8 * jobs)))))
 
 
