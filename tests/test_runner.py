@@ -16,6 +16,7 @@ import datetime as dt
 import errno
 import itertools
 import json
+import math
 import os
 import re
 import shlex
@@ -651,6 +652,36 @@ def test_ctrl_c_stops_cleanly_keeps_finished_chunks_and_prints_the_resume_comman
     assert resumed.returncode == 0, resumed.stderr
     assert f"({kept} resumed)" in resumed.stderr
     assert_same_results(read(out), want)
+
+
+def test_a_runs_timeline_has_the_parents_and_the_workers_stages(big, tmp_path):
+    # IMPULSE_SWEEP_TIMELINE (docs/performance.md): timestamped stages of the parent and of
+    # its worker; with -j 2 the parent computes chunks itself beside one worker process.
+    config, want = big
+    log, out = tmp_path / "timeline.txt", tmp_path / "out"
+    env = {**os.environ, "IMPULSE_SWEEP_TIMELINE": str(log)}
+    args = [CLI, "run", str(config), "--out", str(out), "-j", "2", "--chunk-size", "500", "-q"]
+    done = subprocess.run(args, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert_same_results(read(out), want)
+    marks = [line.split(" ", 2) for line in log.read_text().splitlines()]
+    parent = next(pid for _, pid, event in marks if event == "imports done")
+    events = {pid: [event for _, p, event in marks if p == pid] for _, pid, _ in marks}
+    stages = [e for e in events.pop(parent) if not e.startswith("chunk")]
+    assert stages[:2] == ["imports done", "config loaded and checked"]
+    assert stages[-3:] == ["merge", "merged, manifest written", "run returned"]
+    chunks = [e for e in events_of(marks, parent) if e.startswith("chunk ") and "received" in e]
+    assert len(chunks) == math.ceil(len(want) / 500)
+    written = [e for e in events_of(marks, parent) if e.startswith("chunk ") and "written" in e]
+    assert sorted(written) == sorted(e.replace(" received", " written") for e in chunks)
+    assert len(events) <= 1  # one worker process at most beside the parent
+    for worker in events.values():
+        assert worker[0] == "worker ready"
+        assert all(e.startswith("chunk ") for e in worker[1:])
+
+
+def events_of(marks: list[list[str]], pid: str) -> list[str]:
+    return [event for _, p, event in marks if p == pid]
 
 
 # --- Dying workers -------------------------------------------------------------------------
