@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import functools
 import math
-import os
-import re
 
 import naive
 import numpy as np
 import pytest
 import yaml
+from conftest import needs_compiled_code, vector_bodies
 from numpy.testing import assert_allclose
 from typer.testing import CliRunner
 
@@ -412,16 +411,12 @@ LANE_LOOPS = {  # function: its number of lane loops after LLVM unrolls the join
 }
 
 
-@pytest.mark.skipif(
-    os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="inspects compiled code"
-)
+@needs_compiled_code
 @pytest.mark.parametrize("name", list(LANE_LOOPS))
 def test_every_lane_loop_of_the_drive_is_vectorized(name):
     # As test_engine's check of accelerations_lanes: a fresh compile (inspection is off for
     # cached code), and every loop must have a vector body ("too many memory checks" would
     # leave one scalar).
-    import numba
-
     n = engine.LANES
     Q, P = np.ones((plants.N_DRIVE_COEFFICIENTS, n)), np.ones((dynamics.N_COEFFICIENTS, n))
     X, E, C = np.zeros((L.MAX_STATE, n)), np.zeros((8, n)), np.zeros((3, n))
@@ -436,10 +431,7 @@ def test_every_lane_loop_of_the_drive_is_vectorized(name):
         "current_rates_lanes": (Q, X, E, T, 3, 6, out),
         "motor_torques_lanes": (Q, E, T, 9, U, out),
     }[name]
-    fresh = numba.njit(getattr(plants, name).py_func, error_model="numpy")
-    fresh(*args)
-    (ir,) = fresh.inspect_llvm().values()
-    assert len(set(re.findall(r"^vector\.body[0-9]*:", ir, re.M))) == LANE_LOOPS[name]
+    assert vector_bodies(getattr(plants, name), *args) == LANE_LOOPS[name]
 
 
 # ---------------------------------------------------------------- short cases, unjitted too

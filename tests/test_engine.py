@@ -8,12 +8,11 @@ determinism contract of `simulate_many`.
 
 import functools
 import math
-import os
 
 import naive
 import numpy as np
 import pytest
-from conftest import arms, joint_angles, joint_rates
+from conftest import arms, joint_angles, joint_rates, needs_compiled_code, vector_bodies
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -632,25 +631,17 @@ def test_the_plant_not_the_model_moves():
     assert_allclose(m_heavy, naive.simulate(heavy)[0], rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.skipif(
-    os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="inspects compiled code"
-)
+@needs_compiled_code
 def test_the_lockstep_derivative_is_vectorized():
     # LLVM vectorizes accelerations_lanes only while it can check at run time that no written
     # row overlaps a read one; one more array row read or written per lane can silently undo
-    # it (about 3x slower). Compiled afresh here: inspection is off for cached code.
-    import numba
-
+    # it (about 3x slower).
     from impulse_sweep.core import dynamics
 
-    fresh = numba.njit(dynamics.accelerations_lanes.py_func, error_model="numpy")
     n = engine.LANES
-    fresh(
-        np.ones((dynamics.N_COEFFICIENTS, n)), np.zeros((6, n)), np.zeros((5, n)),
-        np.zeros((3, n)), np.zeros((4, 6, n))[0],
-    )  # fmt: skip
-    (ir,) = fresh.inspect_llvm().values()
-    assert "vector.body" in ir
+    args = (np.ones((dynamics.N_COEFFICIENTS, n)), np.zeros((6, n)), np.zeros((5, n)),
+            np.zeros((3, n)), np.zeros((4, 6, n))[0])  # fmt: skip
+    assert vector_bodies(dynamics.accelerations_lanes, *args) >= 1
 
 
 CONTROL_LOOPS = {  # the per-sample lane loops and their vector bodies (one per loop)
@@ -664,18 +655,12 @@ CONTROL_LOOPS = {  # the per-sample lane loops and their vector bodies (one per 
 }
 
 
-@pytest.mark.skipif(
-    os.environ.get("NUMBA_DISABLE_JIT", "0") != "0", reason="inspects compiled code"
-)
+@needs_compiled_code
 @pytest.mark.parametrize("name", list(CONTROL_LOOPS))
 def test_the_per_sample_control_is_vectorized(name):
     # Issue 13: the controller's steps at a sampling instant run as loops over the lanes, each
     # vectorized like the derivative; a call LLVM cannot inline, a branch it cannot turn into
-    # a select or one row too many leaves a loop scalar. Fresh compiles, as above.
-    import re
-
-    import numba
-
+    # a select or one row too many leaves a loop scalar.
     from impulse_sweep.core import dynamics, laws
 
     n = engine.LANES
@@ -694,10 +679,7 @@ def test_the_per_sample_control_is_vectorized(name):
         "_track_lanes": (engine._track_lanes, (plant, D, S, A, sums)),
         "_plant_inputs": (engine._plant_inputs, (loads, 3, control, np.zeros((8, n)))),
     }[name]
-    fresh = numba.njit(function.py_func, error_model="numpy")
-    fresh(*args)
-    (ir,) = fresh.inspect_llvm().values()
-    assert len(set(re.findall(r"^vector\.body[0-9]*:", ir, re.M))) == CONTROL_LOOPS[name]
+    assert vector_bodies(function, *args) == CONTROL_LOOPS[name]
 
 
 # ---------------------------------------------------------------- short cases, every option
