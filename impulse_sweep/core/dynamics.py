@@ -153,15 +153,6 @@ def inverse_dynamics(k, q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3, fx, fy):
 
 
 @jit
-def impulse_response(k, q1, q2, q3, j1, j2, j3):
-    """Joint-rate jump M(q)^-1 J of an impulsive joint torque J (eq. 20)."""
-    c1, s1, c2, s2, c3, s3 = link_trig(q1, q2, q3)
-    d, _ = absolute_inertia(k, c1, s1, c2, s2, c3, s3)
-    a1, a2, a3 = solve_symmetric(d, j1 - j2, j2 - j3, j3)
-    return a1, a2 - a1, a3 - a2
-
-
-@jit
 def geared_impulse_response(k, rotor1, rotor2, rotor3, q1, q2, q3, j1, j2, j3):
     """Joint-rate jump (M(q) + diag(B))^-1 J of rigid joints with rotors B (docs/model.md 10).
 

@@ -439,8 +439,9 @@ def _track_lanes(plant, D, S, error, sums):
 def _rate_jumps(P, J, S, jump):
     """jump (3, n): the rigid joints' rate jumps M_plant(q)^-1 J of impulses J (eq. 20).
 
-    P: the lanes' plant coefficients (`rigid_coefficients`); `dynamics.impulse_response`
-    written out, as `accelerations_lanes` is, so that the loop is vectorized.
+    P: the lanes' plant coefficients (`rigid_coefficients`). In absolute coordinates, as
+    `accelerations_lanes` (D(a) from P, `solve_symmetric` on L^-T J), written out in the loop
+    so that it is vectorized.
     """
     for i in range(S.shape[1]):
         a2 = S[0, i] + S[1, i]
