@@ -9,7 +9,9 @@ law block's id (layout.LAW_*).
 
 Each step is one loop over the lanes of a block, field-major, without calls LLVM cannot inline
 or branches it cannot turn into selects, so that it is vectorized across cases like the RK4
-derivative (issue 13); a lane's values are the same bits whatever the others hold.
+derivative (issue 13); the inverse dynamics (the feedforward of lanes with their own model,
+computed torque) stays a scalar call per lane. A lane's values are the same bits whatever the
+others hold.
 
 The controller knows the drive (docs/model.md, section 10): its rotors B and friction b enter
 the feedforward and computed torque, and a DC motor is commanded the voltage that would give
