@@ -571,6 +571,15 @@ def test_simulate_many_repeated_rows_and_empty_block():
     assert empty_metrics.shape == (0, L.N_METRICS) and empty_status.shape == (0,)
 
 
+@given(st.integers(1, 5000))
+def test_block_width_uses_the_fewest_blocks_and_pads_less_than_a_multiple_per_block(cases):
+    width = engine.block_width(cases)
+    blocks = math.ceil(cases / width)
+    assert width % engine.LANE_MULTIPLE == 0 and width <= engine.LANES
+    assert blocks == math.ceil(cases / engine.LANES)  # as few blocks as LANES allows
+    assert blocks * width - cases < blocks * engine.LANE_MULTIPLE  # equal blocks, little padding
+
+
 # ---------------------------------------------------------------- per-lane arms and plants
 
 
