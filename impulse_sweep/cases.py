@@ -179,6 +179,11 @@ class CaseSource(Protocol):
 
     def cases(self, case_id: np.ndarray) -> pd.DataFrame: ...
 
+    def columns(self, case_id: np.ndarray) -> Mapping[str, Any]:
+        """The same cases as columns (what `pack` and `runner.result_frame` read); a source
+        that holds a table gives its rows, a DataFrame being such a mapping."""
+        ...
+
     def digest(self) -> str: ...
 
 
@@ -314,6 +319,8 @@ class CaseTable:
 
     def cases(self, case_id: np.ndarray) -> pd.DataFrame:
         return self._table.iloc[np.asarray(case_id, dtype=np.int64)].reset_index(drop=True)
+
+    columns = cases
 
     def table(self, start: int = 0, stop: int | None = None) -> pd.DataFrame:
         stop = self.n_cases if stop is None else min(stop, self.n_cases)

@@ -487,6 +487,8 @@ class Population:
     def cases(self, case_id: np.ndarray) -> pd.DataFrame:
         return self._table.iloc[np.asarray(case_id, dtype=np.int64)].reset_index(drop=True)
 
+    columns = cases
+
     def table(self, start: int = 0, stop: int | None = None) -> pd.DataFrame:
         return self._table.iloc[start:stop].reset_index(drop=True)
 

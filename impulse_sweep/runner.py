@@ -41,7 +41,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from . import outputs, params, sampling
-from .cases import CaseSource, CaseSpace, case_keys, pack
+from .cases import CaseSource, case_keys, pack
 from .core import layout
 from .core.engine import simulate_many
 from .errors import ConfigError, RunError
@@ -119,9 +119,9 @@ def run_chunk(
                 report(len(frames[-1]))
         return frames[0] if len(frames) == 1 else pd.concat(frames, ignore_index=True)
     kernel = kernel or simulate_many
-    # A grid's cases as arrays: building and reading a DataFrame per chunk cost about as
-    # much as the kernel for chunks of a hundred cases. Other sources give their table.
-    table = space.columns(case_id) if isinstance(space, CaseSpace) else space.cases(case_id)
+    # As columns: a grid gives arrays, since building and reading a DataFrame per chunk cost
+    # about as much as the kernel for chunks of a hundred cases.
+    table = space.columns(case_id)
     blocks = pack(table)
     n = len(case_id)
     metrics = np.full((n, layout.N_METRICS), np.nan)
