@@ -23,7 +23,7 @@
 2. ms per paper case (Ts = 5 ms, max_step = 1 ms, 2 s: 2,000 RK4 steps, trajectory generation,
    control and metrics), single-threaded: `core.engine.simulate_many` on the parameter blocks
    (`cases.pack`) of the paper sweep's 20 Ts = 5 ms cases repeated to whole lockstep blocks
-   (80 cases for 16 lanes), best of 15 calls, divided by the number of cases; also one case
+   (320 cases for 64 lanes), best of 15 calls, divided by the number of cases; also one case
    alone (`simulate` on a one-case block, which runs a whole block of copies of it) and
    simulate_many over the 60 cases of configs/paper.yaml as they come. The NumPy reference
    (`tests/naive.py`, imported by path, on each case's blocks by field name) runs 2 of the
@@ -510,7 +510,7 @@ def bench_case(all60, paper) -> dict:
     if first is not None:
         assert (first[1] == L.STATUS_OK).all(), "a paper case diverged"
     lanes = lanes_of_engine()
-    width = math.lcm(n_paper, lanes) if first is not None else 0  # 80 cases for 16 lanes
+    width = math.lcm(n_paper, lanes) if first is not None else 0  # 320 cases for 64 lanes
     engine_s = engine60 = single = None
     settle()
     with Background() as bg:

@@ -137,6 +137,7 @@ from .trig import sincos
 # still fill two AVX2 registers per row.
 LANES = 64
 LANE_MULTIPLE = 8
+NO_TRAJECTORY = np.empty((0, N_TRAJECTORY_COLUMNS))  # a sweep's blocks record none
 
 
 def block_width(cases: int) -> int:
@@ -756,5 +757,3 @@ def _run_group(blocks, cases, metrics, status, rigid):
         metrics[lanes] = out[: len(lanes)]
         status[lanes] = codes[: len(lanes)]
 
-
-NO_TRAJECTORY = np.empty((0, N_TRAJECTORY_COLUMNS))
